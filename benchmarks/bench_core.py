@@ -19,7 +19,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 import wheelrail as wr
-from wheelrail.simulation import _scaled_field, _state_scale, solve
+from wheelrail.dynamics.simulation import _scaled_field, _state_scale, solve
 
 RTOL, ATOL = 1e-6, 1e-8
 T_END, SPEED = 10.0, 30.0

@@ -33,7 +33,7 @@ import jax.numpy as jnp
 import numpy as np
 
 import wheelrail as wr
-from wheelrail import sensitivity as S
+from wheelrail.jobs import sensitivity as S
 
 #: 30 parameters across every group of the model.
 PARAMETERS = [

@@ -1,4 +1,4 @@
-"""Sweep benchmark: throughput of :func:`wheelrail.sweep.run_sweep` (vehicle-seconds simulated
+"""Sweep benchmark: throughput of :func:`wheelrail.jobs.sweep.run_sweep` (vehicle-seconds simulated
 per wall-clock second) for the worn-flange 2TE116 locomotive, 10 s per run from the paper's
 start, at batch sizes of 1, 16, 64 and 256 speeds between 10 and 40 m/s, against
 
@@ -34,8 +34,8 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 import wheelrail as wr
-from wheelrail.simulation import _scaled_field, _state_scale, solve
-from wheelrail.sweep import DEFAULT_SAVE_HZ, run_sweep
+from wheelrail.dynamics.simulation import _scaled_field, _state_scale, solve
+from wheelrail.jobs.sweep import DEFAULT_SAVE_HZ, run_sweep
 
 RTOL, ATOL = 1e-6, 1e-8  # as bench_core.py
 KICK = {"bogie1.y": 0.008, "ws1.y": 0.008, "ws2.y": 0.008, "ws3.y": 0.008}

@@ -23,7 +23,8 @@ import equinox as eqx
 import jax.numpy as jnp
 
 import wheelrail as wr
-from wheelrail.paper import PAPER_VALUES, _initial, paper_metrics
+from wheelrail.jobs.paper import PAPER_VALUES, paper_metrics
+from wheelrail.dynamics.initial import lateral_kick
 
 
 def main():
@@ -35,7 +36,7 @@ def main():
                                               (0.008, 0.010, 0.012)):
         m = eqx.tree_at(lambda m: (m.geometry.conicity, m.geometry.flange_clearance), base,
                         (jnp.asarray(gamma), jnp.asarray(clearance)))
-        sol = wr.simulate(m, 30.0, 20.0, init=_initial(m, 0.008), solver="tsit5", n_save=4001)
+        sol = wr.simulate(m, 30.0, 20.0, init=lateral_kick(m, 0.008), solver="tsit5", n_save=4001)
         met = paper_metrics(sol, 12.0)
         vc = wr.critical_speed(m, v_min=5.0, v_max=80.0).speed
         score = sum(abs(met[k] / PAPER_VALUES[k] - 1) for k in PAPER_VALUES)

@@ -6,7 +6,7 @@ track: period 0.72 s, wavelength 21.6 m, maximum wheelset yaw 0.0028 rad. The co
 (``loco_2te116_worn``: conicity 0.19, flange clearance 10 mm) meets them with a flange-limited,
 subcritical limit cycle (linear critical speed 31.8 m/s, decay at 20 m/s). Its profile-based
 twin (``loco_2te116_worn_profile``: the approximate GOST 11018 tyre on R65 rails inclined 1:20,
-1520 mm gauge) is worn by :func:`wheelrail.profiles.worn_wheel_z`: the flange thinned by
+1520 mm gauge) is worn by :func:`wheelrail.profiles.profile.worn_wheel_z`: the flange thinned by
 ``flange_thinning`` and a cos² tread hollow ``tread_hollow`` deep, centred ``hollow_center``
 from the taping line (+ towards the field side), ``hollow_width`` wide. The flange clearance of
 the pair is ~8.2 mm + the thinning (10.2-10.5 mm at 2 mm, ~16.5 mm at 8 mm).
@@ -31,7 +31,7 @@ procedure (``wheelrail paper``: 8 mm kick of the leading bogie and its wheelsets
 over t >= 12 s), score = the sum of the three relative errors, and the criteria. A candidate is
 ACCEPTABLE only if
 
-1. (c1) period, wavelength and max yaw are within ``wheelrail.paper.TOLERANCES`` (10 %, 10 %,
+1. (c1) period, wavelength and max yaw are within ``wheelrail.jobs.paper.TOLERANCES`` (10 %, 10 %,
    30 %; preferably 3 %, 3 %, 10 %),
 2. (c2) the linear critical speed is >= 20 m/s (hunting at walking pace is not plausible),
 3. (c3) ``amplitude_sweep(m, [20, 30], t_end=30)`` (kick = flange clearance + 1 mm) gives
@@ -68,13 +68,14 @@ import tomllib
 import numpy as np
 
 import wheelrail as wr
-from wheelrail.conicity import conicity_table
-from wheelrail.data import bundled_vehicle_path
-from wheelrail.nonlinear_stability import amplitude_sweep
-from wheelrail.paper import PAPER_VALUES, TOLERANCES, _initial, paper_metrics
-from wheelrail.profile_geometry import contact_tables
-from wheelrail.profiles import cant, load_profile, worn_wheel_z
-from wheelrail.vehicle_file import vehicle_from_dict
+from wheelrail.profiles.conicity import conicity_table
+from wheelrail.io.bundled import bundled_vehicle_path
+from wheelrail.jobs.critical_speed import amplitude_sweep
+from wheelrail.jobs.paper import PAPER_VALUES, TOLERANCES, paper_metrics
+from wheelrail.dynamics.initial import lateral_kick
+from wheelrail.profiles.tables import contact_tables
+from wheelrail.profiles.profile import cant, load_profile, worn_wheel_z
+from wheelrail.io.vehicle_file import vehicle_from_dict
 
 VEHICLE = "loco_2te116_worn_profile"
 AMPLITUDES_MM = (1.0, 3.0, 5.0, 7.0, 9.0)
@@ -114,7 +115,7 @@ def pair(doc):
 
 
 def length(doc_value) -> float:
-    from wheelrail.units import parse_quantity
+    from wheelrail._util.units import parse_quantity
 
     return parse_quantity(doc_value, "length")
 
@@ -163,7 +164,7 @@ def evaluate(doc, path, wheel, rail, cand, sweep="auto"):
     crit = wr.critical_speed(m, v_min=5.0, v_max=80.0)
     # nan: either unstable already at 5 m/s, or stable up to 80 m/s (reported as inf)
     vc = math.inf if (not crit.found and crit.bracket[0] == 80.0) else crit.speed
-    sol = wr.simulate(m, 30.0, 20.0, init=_initial(m, 0.008), solver="tsit5", n_save=4001)
+    sol = wr.simulate(m, 30.0, 20.0, init=lateral_kick(m, 0.008), solver="tsit5", n_save=4001)
     met = paper_metrics(sol, 12.0) if sol.success else {k: math.nan for k in PAPER_VALUES}
     err = rel_errors(met)
     score = sum(abs(e) for e in err.values())

@@ -2,9 +2,9 @@
 dry fit as the project's default creep coefficients.
 
 Steps: (1) regenerate the reference curves (identification/make_reference_curves.py) and
-check they equal the shipped data/reference_curves/polach_{dry,wet}.csv; (2) fit each from
+check they equal the shipped src/wheelrail/data/reference_curves/polach_{dry,wet}.csv; (2) fit each from
 the default start with Levenberg-Marquardt (identification/configs/polach_{dry,wet}.toml,
-the same path as ``wheelrail fit``); (3) write data/reference_curves/tkachenko_fits.json and
+the same path as ``wheelrail fit``); (3) write src/wheelrail/data/reference_curves/tkachenko_fits.json and
 put the dry coefficients into the [creep] section of every bundled vehicle that uses
 Tkachenko's law. ``--check`` does (1)-(2) and verifies the shipped files instead of writing.
 
@@ -23,16 +23,16 @@ from pathlib import Path
 import numpy as np
 
 import wheelrail  # noqa: F401
-from wheelrail.curves import load_adhesion_curve
-from wheelrail.fit_config import load_fit_config, run_fit_config, update_toml_values
-from wheelrail.identification import TKACHENKO_KEYS
+from wheelrail.io.curves import load_adhesion_curve
+from wheelrail.jobs.fit import load_fit_config, run_fit_config, update_toml_values
+from wheelrail.analysis.identification import TKACHENKO_KEYS
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from make_reference_curves import curves  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
-REF = ROOT / "data" / "reference_curves"
-VEHICLES = ROOT / "data" / "vehicles"
+REF = ROOT / "src" / "wheelrail" / "data" / "reference_curves"
+VEHICLES = ROOT / "src" / "wheelrail" / "data" / "vehicles"
 TOL_RMS = 2.0  # % of the peak adhesion (issue: RMS <= 2 % over creepages 0-0.2)
 
 
@@ -40,7 +40,7 @@ def _curve_difference(a: dict, b: dict) -> float:
     """Largest difference of Ψ0·k_x and Ψ0·k_y over creepage 0-0.2, relative to the peak."""
     import jax.numpy as jnp
 
-    from wheelrail.identification import law_from
+    from wheelrail.analysis.identification import law_from
 
     eps = jnp.linspace(0.0, 0.2, 401)
     out = 0.0
@@ -77,7 +77,7 @@ def main(argv=None) -> int:
                 "max_percent_of_peak": {k.split(":")[1]: v["max_percent_of_peak"] for k, v in rep["errors"].items()},
                 "iterations": rep["iterations"], "converged": rep["converged"],
                 "not_determined": rep["identifiability"]["not_determined"],
-                "data": f"data/reference_curves/polach_{name}.csv",
+                "data": f"src/wheelrail/data/reference_curves/polach_{name}.csv",
             }
     doc = {"law": "Tkachenko, eqs. (1)-(3) of Sapronova", "gauge": "d_x = d_y = 1, max k_x = 1 (Ψ0 = peak adhesion)",
            "method": "Levenberg-Marquardt (optimistix), identification/configs/polach_*.toml",

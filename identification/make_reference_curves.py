@@ -1,12 +1,12 @@
-"""Write the quasi-static reference adhesion curves of data/reference_curves/ from Polach's
-2005 creep-force model (wheelrail.polach) with his published dry and wet parameter sets.
+"""Write the quasi-static reference adhesion curves of src/wheelrail/data/reference_curves/ from Polach's
+2005 creep-force model (wheelrail.contact.polach) with his published dry and wet parameter sets.
 
 Conditions (stated in each file's header): wheel load Q = 113 kN (2TE116, 226 kN axle load),
 wheel rolling radius 0.525 m on a rail head of 0.3 m crown radius (R65), E = 210 GPa,
-ν = 0.28 (Hertz ellipse and Kalker's c11, c22 from wheelrail.hertz), rolling speed 20 m/s;
+ν = 0.28 (Hertz ellipse and Kalker's c11, c22 from wheelrail.contact.hertz), rolling speed 20 m/s;
 pure longitudinal (x) and pure lateral (y) creepage on 0…0.2.
 
-    .venv/bin/python identification/make_reference_curves.py [--out data/reference_curves]
+    .venv/bin/python identification/make_reference_curves.py [--out src/wheelrail/data/reference_curves]
 """
 
 from __future__ import annotations
@@ -17,8 +17,8 @@ from pathlib import Path
 import numpy as np
 
 import wheelrail  # noqa: F401  (x64)
-from wheelrail.curves import write_adhesion_curve
-from wheelrail.polach import POLACH_DRY, POLACH_WET, PolachLaw, adhesion_curve
+from wheelrail.io.curves import write_adhesion_curve
+from wheelrail.contact.polach import POLACH_DRY, POLACH_WET, PolachLaw, adhesion_curve
 
 ROOT = Path(__file__).resolve().parents[1]
 CONDITIONS = {"wheel_load": 113e3, "r_wheel": 0.525, "r_rail_head": 0.3, "speed": 20.0,
@@ -62,7 +62,7 @@ def curves() -> dict:
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", default=str(ROOT / "data" / "reference_curves"))
+    ap.add_argument("--out", default=str(ROOT / "src" / "wheelrail" / "data" / "reference_curves"))
     args = ap.parse_args(argv)
     for name, (d, s, a, meta) in curves().items():
         path = Path(args.out) / f"polach_{name}.csv"

@@ -1,6 +1,6 @@
-"""Synthetic dynamic response curves for twin experiments (data/reference_curves/twin_*).
+"""Synthetic dynamic response curves for twin experiments (src/wheelrail/data/reference_curves/twin_*).
 
-The worn-flange locomotive (data/vehicles/loco_2te116_worn.toml) is run by the simulator
+The worn-flange locomotive (src/wheelrail/data/vehicles/loco_2te116_worn.toml) is run by the simulator
 itself with stated "true" coefficients (the shipped Tkachenko defaults with c_x x 1.15,
 c_y x 0.90 and f0 = 0.30) at 10, 20 and 30 m/s for 3 s from the leading bogie and its
 wheelsets displaced by 12 mm (beyond the 10 mm flange clearance, so that the flange acts), with the adaptive Tsit5 solver at rtol 1e-9 (so that a fit, which
@@ -8,7 +8,7 @@ uses constant 1 ms steps, does not share the data's discretisation). Saved at 10
 leading wheelset's lateral displacement ws1.y, yaw ws1.psi and flange forces ws1.w1.N2,
 ws1.w2.N2. Gaussian noise of 1 % of each signal's RMS (per speed), seed 20261214, is added.
 
-    .venv/bin/python identification/make_twin_data.py [--out data/reference_curves]
+    .venv/bin/python identification/make_twin_data.py [--out src/wheelrail/data/reference_curves]
 """
 
 from __future__ import annotations
@@ -20,8 +20,8 @@ from pathlib import Path
 import numpy as np
 
 import wheelrail as wr
-from wheelrail.curves import write_time_history
-from wheelrail.identification import apply_parameters, model_parameters
+from wheelrail.io.curves import write_time_history
+from wheelrail.analysis.identification import apply_parameters, model_parameters
 
 ROOT = Path(__file__).resolve().parents[1]
 SPEEDS = (10.0, 20.0, 30.0)
@@ -38,7 +38,7 @@ def truth(model) -> dict:
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", default=str(ROOT / "data" / "reference_curves"))
+    ap.add_argument("--out", default=str(ROOT / "src" / "wheelrail" / "data" / "reference_curves"))
     args = ap.parse_args(argv)
     base = wr.bundled_vehicle("loco_2te116_worn")
     true = truth(base)
@@ -49,7 +49,7 @@ def main(argv=None):
     for v in SPEEDS:
         sol = wr.simulate(model, v, ts=ts, init=INIT, solver="tsit5", rtol=1e-9, atol=1e-11)
         assert sol.success, sol.message
-        from wheelrail.results import solution_columns
+        from wheelrail.io.results import solution_columns
 
         cols = solution_columns(sol)
         sig = {}

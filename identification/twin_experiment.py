@@ -24,9 +24,9 @@ from pathlib import Path
 import numpy as np
 
 import wheelrail  # noqa: F401
-from wheelrail import identification as idf
-from wheelrail.fit_config import load_fit_config, residual_function, run_fit_config
-from wheelrail.results import json_safe
+from wheelrail.analysis import identification as idf
+from wheelrail.jobs.fit import load_fit_config, residual_function, run_fit_config
+from wheelrail.io import json_safe
 
 ROOT = Path(__file__).resolve().parents[1]
 CFG = ROOT / "identification" / "configs"
@@ -86,7 +86,7 @@ def main(argv=None) -> int:
     ap.add_argument("--skip-optimisers", action="store_true")
     ap.add_argument("--out", default=str(ROOT / "identification" / "results"))
     args = ap.parse_args(argv)
-    truth = json.loads((ROOT / "data" / "reference_curves" / "twin_truth.json").read_text())["truth"]
+    truth = json.loads((ROOT / "src" / "wheelrail" / "data" / "reference_curves" / "twin_truth.json").read_text())["truth"]
     cfg = load_fit_config(CFG / "twin_worn.toml")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import wheelrail as wr
-from wheelrail.results import hunting_metrics
+from wheelrail.analysis.metrics import hunting_metrics
 
 
 def _creep_coefficients(model):

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-VEHICLES = Path(__file__).parents[1] / "data" / "vehicles"
+VEHICLES = Path(__file__).parents[1] / "src" / "wheelrail" / "data" / "vehicles"
 LOCO_TEXT = (VEHICLES / "loco_2te116_worn.toml").read_text(encoding="utf-8")
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 ERROR_LINE = re.compile(r"^wheelrail[\w ]*: error: \S")

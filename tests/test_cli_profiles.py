@@ -11,12 +11,12 @@ import pytest
 
 from wheelrail import cli
 
-SHARED = Path(__file__).resolve().parents[2] / "shared" / "validation"
+SHARED = Path(__file__).resolve().parents[1] / "src" / "wheelrail" / "data" / "validation"
 
 
 def need(path):
-    if not path.exists():
-        pytest.skip(f"{path} is not beside the repository")
+    """The validation file (shipped in the package data, so a fresh clone has it)."""
+    assert path.is_file(), f"validation file missing: {path}"
     return path
 
 

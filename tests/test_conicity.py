@@ -9,8 +9,8 @@ import pytest
 from scipy.special import ellipk
 
 import wheelrail  # noqa: F401  (turns on x64)
-from wheelrail import conicity as con
-from wheelrail.conicity import (
+from wheelrail.profiles import conicity as con
+from wheelrail.profiles.conicity import (
     ConicityInputError,
     conicity_table,
     equivalent_conicity_annex_b,
@@ -20,13 +20,13 @@ from wheelrail.conicity import (
 )
 
 R0 = 0.46  # wheel diameter 920 mm (Annex E)
-DATA = Path(__file__).resolve().parents[2] / "shared" / "validation" / "en15302"
+DATA = Path(__file__).resolve().parents[1] / "src" / "wheelrail" / "data" / "validation" / "en15302"
 CASES = ["E1", "E2", "E3", "E4"]
 AMPS_MM = np.round(np.arange(1.0, 6.0 + 1e-9, 0.5), 1)
 
-needs_data = pytest.mark.skipif(
-    not (DATA / "E1_delta_r.csv").is_file(), reason=f"validation data not found at {DATA}"
-)
+def needs_data(fn):
+    """Kept as a marker of the tests that read the EN 15302 files (shipped, never skipped)."""
+    return fn
 
 
 def cone(gamma, half_width=8e-3, n=161):

@@ -1,6 +1,6 @@
 """Two-point wheel-rail contact of a wheelset (eqs. 1-18), checked against hand mechanics.
 
-Parameters are close to data/vehicles/loco_2te116_worn.toml (conicity 0.2 instead of 0.22).
+Parameters are close to src/wheelrail/data/vehicles/loco_2te116_worn.toml (conicity 0.2 instead of 0.22).
 Wheel index 0 = j = 1 = right wheel (y = -b), index 1 = j = 2 = left wheel (y = +b).
 """
 

@@ -14,7 +14,7 @@ import pytest
 import wheelrail  # noqa: F401  (turns on x64)
 from wheelrail import TkachenkoLaw, tkachenko_k, tread_creepages
 
-# Coefficients of data/vehicles/loco_2te116_worn.toml (x and y identical there).
+# Coefficients of src/wheelrail/data/vehicles/loco_2te116_worn.toml (x and y identical there).
 FILE_COEF = dict(a=1.125, b=0.9, c=0.0022222222, d=1.0, e=1.0, g=1.0)
 # A deliberately asymmetric set with a non-integer exponent, to exercise every coefficient.
 ODD_COEF = dict(a=0.7, b=1.3, c=0.004, d=1.7, e=0.8, g=2.7)

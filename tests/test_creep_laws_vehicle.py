@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 import wheelrail as wr
-from wheelrail.hertz import KalkerLinear, hertz_ellipse, kalker_stiffness, relative_curvatures
+from wheelrail.contact.hertz import KalkerLinear, hertz_ellipse, kalker_stiffness, relative_curvatures
 
-ELASTIC = Path(__file__).resolve().parents[1] / "data" / "vehicles" / "wheelset_elastic.toml"
+ELASTIC = Path(__file__).resolve().parents[1] / "src" / "wheelrail" / "data" / "vehicles" / "wheelset_elastic.toml"
 
 
 def _doc():

@@ -1,12 +1,12 @@
-"""Curve files for the identification code (wheelrail.curves): adhesion curves and time
+"""Curve files for the identification code (wheelrail.io.curves): adhesion curves and time
 histories — round trips, unit conversions, metadata, and every refusal with a one-line
 message that names the file, the line and the column or key."""
 
 import numpy as np
 import pytest
 
-from wheelrail import curves
-from wheelrail.curves import (
+from wheelrail.io import curves
+from wheelrail.io.curves import (
     AdhesionCurve,
     CurveError,
     TimeHistory,
@@ -301,7 +301,7 @@ def test_time_history_round_trip(tmp_path, units):
     w = {"ws1.y": np.linspace(0, 2, t.size) / 3.0}
     mask = np.ones(t.size, dtype=bool)
     mask[5:9] = False
-    meta = {"vehicle": "data/vehicles/x.toml", "init": "ws1.y = 5 mm", "synthetic": "true",
+    meta = {"vehicle": "src/wheelrail/data/vehicles/x.toml", "init": "ws1.y = 5 mm", "synthetic": "true",
             "noise": "0.1 mm", "speed": "ignored"}
     p = tmp_path / "th.csv"
     write_time_history(p, t, sig, 100.0 / 3.6, units=units, weights=w, mask=mask, meta=meta)
@@ -315,7 +315,7 @@ def test_time_history_round_trip(tmp_path, units):
     np.testing.assert_array_equal(th.weights["ws1.psi"], 1.0)
     np.testing.assert_array_equal(th.mask, mask)
     assert th.speed == pytest.approx(100.0 / 3.6, rel=1e-11)
-    assert th.meta["vehicle"] == "data/vehicles/x.toml" and th.meta["noise"] == "0.1 mm"
+    assert th.meta["vehicle"] == "src/wheelrail/data/vehicles/x.toml" and th.meta["noise"] == "0.1 mm"
     assert th.meta["init"] == "ws1.y = 5 mm" and th.meta["synthetic"] == "true"
     assert len(th) == t.size
     header = next(ln for ln in p.read_text().splitlines() if not ln.startswith("#"))

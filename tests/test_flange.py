@@ -9,7 +9,7 @@ import pytest
 
 import wheelrail  # noqa: F401  (turns on x64)
 from wheelrail import FlangeContact, flange_forces, flange_sliding_velocity
-from wheelrail.smooth import onset_ramp, smooth_abs, smooth_pos, smooth_sign
+from wheelrail.contact.smooth import onset_ramp, smooth_abs, smooth_pos, smooth_sign
 
 W = 0.0005  # onset width [m]
 GAMMA2 = math.radians(70.0)

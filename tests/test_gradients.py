@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import wheelrail as wr
-from wheelrail.simulation import solve
+from wheelrail.dynamics.simulation import solve
 
 KICK = {"bogie1.y": 0.009, "ws1.y": 0.009, "ws2.y": 0.009, "ws3.y": 0.009}
 

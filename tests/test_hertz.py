@@ -1,6 +1,6 @@
 """Hertz contact ellipse, Kalker's linear creep coefficients and the Kalker/Tkachenko laws.
 
-Every expected value comes from a reference that is independent of ``wheelrail.hertz``:
+Every expected value comes from a reference that is independent of ``wheelrail.contact.hertz``:
 
 * Timoshenko & Goodier, *Theory of Elasticity*, 3rd ed. (1970), §140, table of the Hertz
   coefficients m, n against θ (transcribed below; the same numbers are embedded in public
@@ -26,8 +26,8 @@ from scipy.optimize import brentq
 from scipy.special import ellipe, ellipk
 
 import wheelrail  # noqa: F401  (turns on x64)
-from wheelrail.creep import TkachenkoLaw
-from wheelrail.hertz import (
+from wheelrail.contact.creep import TkachenkoLaw
+from wheelrail.contact.hertz import (
     KalkerLinear,
     hertz_ellipse,
     hertz_mn,

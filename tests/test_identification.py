@@ -18,9 +18,9 @@ import numpy as np
 import pytest
 
 import wheelrail as wr
-from wheelrail import identification as idf
-from wheelrail.curves import TimeHistory, load_adhesion_curve, load_time_history
-from wheelrail.fit_config import (
+from wheelrail.analysis import identification as idf
+from wheelrail.io.curves import TimeHistory, load_adhesion_curve, load_time_history
+from wheelrail.jobs.fit import (
     FitConfigError,
     load_fit_config,
     residual_function,
@@ -29,7 +29,7 @@ from wheelrail.fit_config import (
 )
 
 ROOT = Path(__file__).resolve().parents[1]
-REF = ROOT / "data" / "reference_curves"
+REF = ROOT / "src" / "wheelrail" / "data" / "reference_curves"
 CFG = ROOT / "identification" / "configs"
 sys.path.insert(0, str(ROOT / "identification"))
 
@@ -61,7 +61,7 @@ def test_polach_dry_fit_within_two_percent_and_shipped(dry_fit):
     assert rep["converged"], rep["message"]
     # the shipped defaults are this fit (identification/fit_polach_defaults.py): compared as
     # curves, since undetermined coefficients (a_x, a_y -> 0) may drift with round-off
-    shipped = tomllib.loads((ROOT / "data" / "vehicles" / "loco_2te116_worn.toml").read_text())["creep"]
+    shipped = tomllib.loads((ROOT / "src" / "wheelrail" / "data" / "vehicles" / "loco_2te116_worn.toml").read_text())["creep"]
     fits = json.loads((REF / "tkachenko_fits.json").read_text())["fits"]
     eps = jnp.linspace(0.0, 0.2, 401)
     for source in (shipped, fits["dry"]["coefficients"]):
@@ -283,9 +283,9 @@ def test_bad_fit_config_one_line(tmp_path, body, frag):
 
 
 def test_polach_law_selectable_in_vehicle_file():
-    from wheelrail.polach import PolachLaw
+    from wheelrail.contact.polach import PolachLaw
 
-    doc = tomllib.loads((ROOT / "data" / "vehicles" / "loco_2te116_worn.toml").read_text())
+    doc = tomllib.loads((ROOT / "src" / "wheelrail" / "data" / "vehicles" / "loco_2te116_worn.toml").read_text())
     doc["creep"] = {"law": "polach", "k_a": 1.0, "k_s": 0.4, "mu0": 0.55, "A": 0.4, "B": 0.6}
     model = wr.vehicle_from_dict(doc)
     assert isinstance(model.creep, PolachLaw)

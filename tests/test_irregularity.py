@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 import wheelrail  # noqa: F401  (turns on x64)
-from wheelrail.irregularity import (
+from wheelrail.track.irregularity import (
     DEFAULT_TAPER,
     ERRI_ALIGNMENT,
     FRA_ALIGNMENT,
@@ -29,7 +29,7 @@ from wheelrail.irregularity import (
     write_irregularity,
 )
 
-EXAMPLE = Path(__file__).resolve().parents[1] / "data" / "track" / "alignment_example.csv"
+EXAMPLE = Path(__file__).resolve().parents[1] / "src" / "wheelrail" / "data" / "track" / "alignment_example.csv"
 #: octave bands [m] strictly inside the default wavelength range 3-150 m
 OCTAVES = [(4.0, 8.0), (8.0, 16.0), (16.0, 32.0), (32.0, 64.0), (64.0, 128.0)]
 

@@ -4,7 +4,7 @@ Reference: E.A.H. Vollebregt, *User guide for CONTACT*, Vtech CMCC report 20-01,
 Manchester wheel-rail benchmark" (benchmark of Shackleton & Iwnicki, Veh. Syst. Dyn. 46 (2008)
 91-104), case A-2.2; numbers transcribed from the reference output
 ``examples/mbench_a22_right.ref_out`` of repository eve70a/CONTACT (revision 2447, Apache-2.0),
-which uses the same two profile files as ``../shared/validation/profiles/`` (gauge 1435 mm at
+which uses the same two profile files as ``src/wheelrail/data/validation/profiles/`` (gauge 1435 mm at
 14 mm, back-to-back 1360 mm, r0 460 mm). Per lateral shift y of the wheelset: contact angle
 DELTCP, contact position on the wheel YCP(W) from the taping line (field side +) and contact
 height ZCP(W) = r - r0 of the wheel that moves towards its flange.
@@ -22,10 +22,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from wheelrail.profile_geometry import contact_tables
-from wheelrail.profiles import load_profile
+from wheelrail.profiles.tables import contact_tables
+from wheelrail.profiles.profile import load_profile
 
-PROFILES = Path(__file__).resolve().parents[2] / "shared" / "validation" / "profiles"
+PROFILES = Path(__file__).resolve().parents[1] / "src" / "wheelrail" / "data" / "validation" / "profiles"
 
 # y_ws [mm], DELTCP [rad], YCP(W) [mm], ZCP(W) [mm]  (mbench_a22_right.ref_out)
 CONTACT_A22 = [
@@ -44,8 +44,7 @@ CONTACT_TREAD_AT, CONTACT_FLANGE_AT = 6.0, 6.5  # mm: DELTCP 0.4176 and 1.1591 r
 @pytest.fixture(scope="module")
 def tables():
     w, r = PROFILES / "MBench_S1002_v3.prw", PROFILES / "MBench_UIC60_v3.prr"
-    if not (w.exists() and r.exists()):
-        pytest.skip("../shared/validation/profiles is not beside the repository")
+    assert w.is_file() and r.is_file(), f"validation profiles missing from {PROFILES}"
     wheel, rail = load_profile(str(w)), load_profile(str(r))
     return contact_tables(wheel.y, wheel.z, rail.y, rail.z, r0=0.46, gauge=1.435,
                           taping_half=0.75, u_max=0.012, n_u=481)

@@ -8,7 +8,7 @@ import pytest
 
 import wheelrail as wr
 from wheelrail import cli
-from wheelrail import nonlinear_stability as N
+from wheelrail.jobs import critical_speed as N
 
 
 @pytest.fixture(scope="module")
@@ -91,7 +91,7 @@ def test_mode_shapes_separate_carbody_from_bogie_hunting(loco, loco_new):
     15.6 m/s) is a carbody mode (the body moves at the pivots more than ws1), the worn one's
     hunting at 40 m/s is the bogie's (ratio ~0.1); with mode="bogie" the linear critical speed
     of the new wheels is its bogie hunting at 43 m/s."""
-    from wheelrail.stability import carbody_ratio, jacobian
+    from wheelrail.dynamics.stability import carbody_ratio, jacobian
 
     def least_damped(model, v):
         lam, vec = np.linalg.eig(np.asarray(jacobian(model, v)))
@@ -117,7 +117,7 @@ def test_mode_shapes_separate_carbody_from_bogie_hunting(loco, loco_new):
 def test_vehicles_without_ws1_or_carbody():
     """A rigid bogie has no wheelset states and no carbody: every mode is the running gear's,
     and the sweep runs on its own signal."""
-    from wheelrail.stability import carbody_ratio
+    from wheelrail.dynamics.stability import carbody_ratio
 
     bogie = wr.bundled_vehicle("bogie_rigid_3axle")
     assert "ws1.y" not in bogie.state_names()
@@ -159,7 +159,7 @@ def test_worn_hunts_at_a_lower_speed_than_new_bogie_hunting(loco, loco_new):
 
 
 def test_plot_bifurcation(elastic_result, tmp_path):
-    from wheelrail.plotting import save
+    from wheelrail.plotting.figures import save
 
     fig = N.plot_bifurcation(elastic_result)
     labels = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
@@ -170,7 +170,7 @@ def test_plot_bifurcation(elastic_result, tmp_path):
 
 
 def test_stability_map_linear(elastic, tmp_path):
-    from wheelrail.plotting import save
+    from wheelrail.plotting.figures import save
 
     smap = N.stability_map(elastic, np.linspace(20.0, 60.0, 9), [0.04, 0.05, 0.08])
     assert smap.max_real.shape == (3, 9)

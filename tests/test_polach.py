@@ -1,4 +1,4 @@
-"""Polach's (2005) creep-force law, :mod:`wheelrail.polach`.
+"""Polach's (2005) creep-force law, :mod:`wheelrail.contact.polach`.
 
 Expected values are computed here in numpy directly from Polach's equations as printed
 (``C`` with the direction cosines, ``ε = (2/3) C π a² b s/(Nμ)``, ``F = (2Nμ/π)[…]``), i.e.
@@ -14,13 +14,13 @@ import numpy as np
 import pytest
 
 import wheelrail  # noqa: F401  (turns on x64)
-from wheelrail.hertz import (
+from wheelrail.contact.hertz import (
     hertz_ellipse,
     kalker_coefficients,
     kalker_stiffness,
     relative_curvatures,
 )
-from wheelrail.polach import POLACH_DRY, POLACH_WET, PolachLaw, adhesion_curve
+from wheelrail.contact.polach import POLACH_DRY, POLACH_WET, PolachLaw, adhesion_curve
 
 Q = 113e3  # [N] reference wheel load
 R_WHEEL = 0.525  # [m]

@@ -7,10 +7,10 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from wheelrail.contact import wheelset_contact
-from wheelrail.creep import TkachenkoLaw
-from wheelrail.flange import FlangeContact
-from wheelrail.profile_geometry import build_profile_geometry, catmull_rom, contact_tables
+from wheelrail.contact.wheelset import wheelset_contact
+from wheelrail.contact.creep import TkachenkoLaw
+from wheelrail.contact.flange import FlangeContact
+from wheelrail.profiles.tables import build_profile_geometry, catmull_rom, contact_tables
 
 GAMMA, R0, GAUGE, TAPING = 0.05, 0.46, 1.435, 0.75
 FLANK = np.tan(np.radians(70.0))

@@ -14,7 +14,7 @@ import pytest
 from scipy.spatial import cKDTree
 
 import wheelrail  # noqa: F401  (turns on x64)
-from wheelrail.profiles import (
+from wheelrail.profiles.profile import (
     BUILTIN_PROFILES,
     Profile,
     ProfileError,
@@ -37,7 +37,7 @@ from wheelrail.profiles import (
 )
 
 MM = 1e-3
-SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "validation" / "profiles"
+SHARED = Path(__file__).resolve().parents[1] / "src" / "wheelrail" / "data" / "validation" / "profiles"
 S1002_FILE = SHARED / "MBench_S1002_v3.prw"
 UIC60_FILE = SHARED / "MBench_UIC60_v3.prr"
 WORN_FILE = SHARED / "worn_high_mileage.prw"
@@ -46,7 +46,9 @@ ALPHA = math.atan(1.0 / 40.0)
 # about the origin: the standard's reference point used to align the Manchester rail.
 TOP_1_40 = (0.300 * math.sin(ALPHA), 0.300 * (1.0 - math.cos(ALPHA)))
 
-needs_shared = pytest.mark.skipif(not SHARED.is_dir(), reason="shared validation data not present")
+def needs_shared(fn):
+    """Marks the tests on the Manchester/CONTACT files (shipped in the package data, never skipped)."""
+    return fn
 
 
 @pytest.fixture(scope="module")
@@ -211,7 +213,7 @@ def test_1520_profiles_main_dimensions():
     assert float(w.slope_at(50 * MM)) == pytest.approx(1 / 7, rel=1e-6)
     assert "APPROXIMATE" in w.source and "APPROXIMATE" in (r65.__doc__ or "")
     r = r65()
-    from wheelrail.profiles import _rail_head
+    from wheelrail.profiles.profile import _rail_head
 
     depth = -_rail_head(300.0, 80.0, 15.0, 10.0, 37.5, 1 / 20, 40.0)["tp"][1] * MM
     assert head_width(r, depth=depth) == pytest.approx(75.0 * MM, abs=0.01 * MM)

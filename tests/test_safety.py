@@ -1,4 +1,4 @@
-"""Derailment-safety indicators (wheelrail.safety): Nadal's limit, Y/Q sign convention,
+"""Derailment-safety indicators (wheelrail.analysis.safety): Nadal's limit, Y/Q sign convention,
 Prud'homme, climb_risk, and the quasi-static check that the simulator's flange contact with
 eq. (18) load redistribution reproduces Nadal's limit at tread unloading.
 
@@ -14,8 +14,8 @@ import pytest
 
 import wheelrail  # noqa: F401  (turns on x64)
 from wheelrail import ConicalWheel, FlangeContact, TkachenkoLaw, wheelset_contact
-from wheelrail.flange import flange_forces, flange_sliding_velocity
-from wheelrail.safety import (
+from wheelrail.contact.flange import flange_forces, flange_sliding_velocity
+from wheelrail.analysis.safety import (
     axle_lateral_force,
     check_nadal_inputs,
     climb_risk,

@@ -1,4 +1,4 @@
-"""Parameter sensitivities (wheelrail.sensitivity): the parameter table, reverse and forward
+"""Parameter sensitivities (wheelrail.jobs.sensitivity): the parameter table, reverse and forward
 mode against central finite differences, the critical-speed derivative by the
 implicit-function theorem against central differences of the bisection, outputs and CLI.
 
@@ -16,8 +16,8 @@ import pytest
 
 import wheelrail as wr
 from wheelrail import cli
-from wheelrail import sensitivity as S
-from wheelrail.stability import critical_speed
+from wheelrail.jobs import sensitivity as S
+from wheelrail.dynamics.stability import critical_speed
 
 
 @pytest.fixture(scope="module")
@@ -136,7 +136,7 @@ def test_max_flange_force_every_parameter_matches_central_differences(loco):
 def test_forward_and_reverse_agree_with_fit_loss(elastic):
     """A residual function wrapped by fit_loss; forward mode (jacfwd) and reverse mode agree
     with each other and with central differences on a 1 s run of the elastic wheelset."""
-    from wheelrail.simulation import solve
+    from wheelrail.dynamics.simulation import solve
 
     ts = jnp.linspace(0.0, 1.0, 201)
     target = 0.004 * jnp.cos(2 * jnp.pi * 2.0 * ts)
@@ -229,7 +229,7 @@ def test_outputs_csv_and_figure(tmp_path, elastic_vc_table):
     assert rows[0]["rank"] == "1" and rows[0]["name"] == elastic_vc_table.rows[0]["name"]
     fig = S.plot_elasticities(elastic_vc_table, top=20)
     assert len(fig.axes[0].patches) == 20
-    from wheelrail.plotting import save
+    from wheelrail.plotting.figures import save
 
     save(fig, tmp_path / "e.png")
     assert (tmp_path / "e.png").stat().st_size > 1000

@@ -1,4 +1,4 @@
-"""Sweeps (``wheelrail.sweep``): grids, parameter paths, the vmapped batch against single runs,
+"""Sweeps (``wheelrail.jobs.sweep``): grids, parameter paths, the vmapped batch against single runs,
 one-line errors, chunking, failed solves, the ``sweep`` command, sharding over two (CPU)
 devices in a subprocess, and the Dask backend (fast: 50 points; slow: 10 000 points).
 
@@ -23,10 +23,11 @@ import numpy as np
 import pytest
 
 import wheelrail as wr
-from wheelrail import sweep as sw
-from wheelrail.cli import InputError, _Parser
-from wheelrail.results import hunting_metrics
-from wheelrail.simulation import _postprocess, solve
+from wheelrail.jobs import sweep as sw
+from wheelrail import InputError
+from wheelrail.cli import build_parser
+from wheelrail.analysis.metrics import hunting_metrics
+from wheelrail.dynamics.simulation import postprocess, solve
 
 ROOT = Path(__file__).parents[1]
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -231,7 +232,7 @@ def test_vmapped_sweep_equals_single_runs_constant_step(ws):
     def single(model, v):
         y0 = model.initial_state(v, **{"ws1.y": 0.008})
         raw = solve(model, v, y0, jnp.asarray(ts), solver="tsit5", fixed_dt=dt)
-        return raw, _postprocess(model, v, raw.ys)
+        return raw, postprocess(model, v, raw.ys)
 
     sel = ts >= settle
     for i in range(3):
@@ -242,7 +243,7 @@ def test_vmapped_sweep_equals_single_runs_constant_step(ws):
         y1 = np.asarray(yw[:, 0])
         period = hunting_metrics(ts, y1, settle)["period"]
         Q = np.asarray(model.wheelsets.wheel_load)[:, None]
-        yq = np.asarray(-wr.geometry.SIDE * con.Y / Q)
+        yq = np.asarray(-wr.contact.geometry.SIDE * con.Y / Q)
         expect = {
             "max_abs_y1": np.max(np.abs(y1)),
             "hunting_amplitude": np.max(np.abs(y1[sel])),
@@ -317,10 +318,7 @@ def test_csv_and_json_export(whole, tmp_path):
 # ---------------------------------------------------------------------------------- CLI
 
 def sweep_parser():
-    p = _Parser(prog="wheelrail")
-    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    sw.add_sweep_parser(sub)
-    return p
+    return build_parser()
 
 
 CONFIG = """\
@@ -383,12 +381,12 @@ def test_cli_bad_config_is_one_line_and_writes_nothing(tmp_path, edit, fragment)
 
 
 def test_example_configs_load():
-    files = sorted((ROOT / "data" / "sweeps").glob("*.toml"))
+    files = sorted((ROOT / "src" / "wheelrail" / "data" / "sweeps").glob("*.toml"))
     assert len(files) >= 2
     for f in files:
         cfg = sw.load_sweep_config(f)
         assert len(cfg["points"]["speed"]) >= 2 and cfg["t_end"] > 0
-    conic = sw.load_sweep_config(ROOT / "data" / "sweeps" / "loco_worn_speed_conicity.toml")
+    conic = sw.load_sweep_config(ROOT / "src" / "wheelrail" / "data" / "sweeps" / "loco_worn_speed_conicity.toml")
     assert list(conic["points"].axes) == ["speed", "geometry.conicity"]
     assert conic["init"]["ws2.y"] == pytest.approx(0.008)
 
@@ -397,7 +395,7 @@ def test_example_configs_load():
 
 SHARD_SCRIPT = textwrap.dedent("""
     import json, numpy as np, jax, wheelrail as wr
-    from wheelrail.sweep import run_sweep
+    from wheelrail.jobs.sweep import run_sweep
     assert len(jax.devices()) == 2, jax.devices()
     m = wr.bundled_vehicle("wheelset_elastic")
     pts = {"speed": np.array([20.0, 30.0, 40.0, 50.0, 60.0]),

@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 
 import wheelrail as wr
-from wheelrail.hertz import KalkerLinear
-from wheelrail.track import (
+from wheelrail.contact.hertz import KalkerLinear
+from wheelrail.track.layout import (
     GRAVITY,
     TrackElement,
     balance_speed,
@@ -76,7 +76,7 @@ def _linear_wheelset(f0=1e-4):
 
 def _hand_curving(m, V, R, h, s_rail, flange=False):
     """Quasi-static curving of the restrained wheelset with linear creep (module docstring of
-    wheelrail.track), wheel j = 1 (right, outer) on its flange when it touches:
+    wheelrail.track.layout), wheel j = 1 (right, outer) on its flange when it touches:
 
     lateral  2 f22 ψ − k_y y − m a_nc + H2 (1 − cot γ2 tan δ) = 0
     yaw      −2 b f11 (b/R + γ y/r0) − k_ψ ψ + x_L H2 = 0
@@ -153,7 +153,7 @@ def test_wheelset_follows_a_lateral_rail_offset():
     """A long lateral offset of the rails (5 mm, smooth ramp in and out): the elastically
     restrained wheelset is pulled along by the creep forces, and its relative shift
     y − y_p settles where the suspension's pull balances the creep (linear law)."""
-    from wheelrail.irregularity import Irregularity
+    from wheelrail.track.irregularity import Irregularity
 
     m = _linear_wheelset()
     s = np.linspace(0.0, 600.0, 1201)
@@ -175,7 +175,7 @@ def test_wheelset_follows_a_lateral_rail_offset():
 
 
 def test_generated_irregularity_runs_are_reproducible():
-    from wheelrail.irregularity import generate_irregularity
+    from wheelrail.track.irregularity import generate_irregularity
 
     m = wr.bundled_vehicle("loco_2te116_worn")
     runs = []

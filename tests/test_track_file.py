@@ -1,5 +1,5 @@
-"""The track-file reader (``wheelrail.track_file``, ``docs/track_format.md``): the examples in
-``data/track/`` load and give the geometry they describe; every faulty input gives a one-line
+"""The track-file reader (``wheelrail.io.track_file``, ``docs/track_format.md``): the examples in
+``src/wheelrail/data/track/`` load and give the geometry they describe; every faulty input gives a one-line
 :class:`TrackFileError` naming the section, the element and the key; the curve summary (cant
 deficiency); and ``wheelrail simulate --track`` (CSV column ``s``, the printed cant
 deficiency, exit status 2 and nothing written for a bad track file or a run past the end)."""
@@ -18,9 +18,9 @@ import numpy as np
 import pytest
 
 import wheelrail  # noqa: F401  (x64)
-from wheelrail.irregularity import generate_irregularity, load_irregularity
-from wheelrail.track import GRAVITY, balance_speed, cant_deficiency
-from wheelrail.track_file import (
+from wheelrail.track.irregularity import generate_irregularity, load_irregularity
+from wheelrail.track.layout import GRAVITY, balance_speed, cant_deficiency
+from wheelrail.io.track_file import (
     TrackFileError,
     format_summary,
     load_track,
@@ -28,7 +28,7 @@ from wheelrail.track_file import (
     track_summary,
 )
 
-TRACKS = Path(__file__).parents[1] / "data" / "track"
+TRACKS = Path(__file__).parents[1] / "src" / "wheelrail" / "data" / "track"
 EXAMPLES = ("curve_600m", "straight_irregular", "turnout_1_11")
 CURVE_DOC = tomllib.loads((TRACKS / "curve_600m.toml").read_text(encoding="utf-8"))
 TURNOUT_DOC = tomllib.loads((TRACKS / "turnout_1_11.toml").read_text(encoding="utf-8"))

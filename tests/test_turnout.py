@@ -16,10 +16,10 @@ import numpy as np
 import pytest
 
 import wheelrail as wr
-from wheelrail.simulation import _postprocess, solve
-from wheelrail.track import TrackElement, build_track
-from wheelrail.turnout import build_turnout, phases, total_reaction
-from wheelrail.turnout_passage import default_turnout_track, run_turnout
+from wheelrail.dynamics.simulation import postprocess, solve
+from wheelrail.track.layout import TrackElement, build_track
+from wheelrail.track.turnout import build_turnout, phases, total_reaction
+from wheelrail.jobs.turnout import default_turnout_track, run_turnout
 
 
 @pytest.fixture(scope="module")
@@ -95,7 +95,7 @@ def _peak_flange_force(loco, f0, clearance, speed, x_lead):
     y0 = m.initial_state(speed, **{"bogie1.y": -0.01, "ws1.y": -0.012, "ws2.y": -0.01,
                                    "ws3.y": -0.008})
     raw = solve(m, speed, y0, ts, solver="tsit5", fixed_dt=1e-3, track=trk, s0=-x_lead)
-    _, _, _, _, con = _postprocess(m, speed, raw.ys, ts, trk, -x_lead)
+    _, _, _, _, con = postprocess(m, speed, raw.ys, ts, trk, -x_lead)
     n = (con.N2[:, 0, 0] + con.N3[:, 0, 0]) / 1e3
     return jax.scipy.special.logsumexp(n) * 1.0
 
@@ -126,8 +126,8 @@ def test_wheel_pressed_on_blade_climbs_at_nadal(g3_deg, f0):
     sys.path.insert(0, str(Path(__file__).parent))
     from test_safety import B, CLEAR, DR, LAW, OFFSET, Q, R0, V, _flange, _geom  # noqa: F401
 
-    from wheelrail.contact import wheelset_contact
-    from wheelrail.safety import climb_risk, nadal_limit, y_over_q_from_contact
+    from wheelrail.contact.wheelset import wheelset_contact
+    from wheelrail.analysis.safety import climb_risk, nadal_limit, y_over_q_from_contact
 
     g3 = math.radians(g3_deg)
     geom, fl = _geom(math.radians(70.0)), _flange(f0)

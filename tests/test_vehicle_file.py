@@ -1,6 +1,6 @@
 """The vehicle-file reader: bad input gives one line naming the field; units convert to SI.
 
-Everything works on copies of ``data/vehicles/loco_2te116_worn.toml`` (see
+Everything works on copies of ``src/wheelrail/data/vehicles/loco_2te116_worn.toml`` (see
 ``docs/vehicle_format.md``)."""
 
 from __future__ import annotations
@@ -15,10 +15,10 @@ import pytest
 
 import wheelrail
 from wheelrail import VehicleFileError, load_vehicle, vehicle_from_dict
-from wheelrail.data import BUNDLED
-from wheelrail.units import UnitError, parse_quantity
+from wheelrail.io.bundled import BUNDLED
+from wheelrail._util.units import UnitError, parse_quantity
 
-VEHICLES = Path(__file__).parents[1] / "data" / "vehicles"
+VEHICLES = Path(__file__).parents[1] / "src" / "wheelrail" / "data" / "vehicles"
 LOCO = VEHICLES / "loco_2te116_worn.toml"
 LOCO_TEXT = LOCO.read_text(encoding="utf-8")
 LOCO_DOC = tomllib.loads(LOCO_TEXT)

@@ -12,11 +12,12 @@ import pytest
 
 import wheelrail as wr
 from wheelrail import VehicleFileError, vehicle_from_dict
-from wheelrail.conicity import conicity_table
-from wheelrail.data import bundled_vehicle_path
-from wheelrail.paper import PAPER_VALUES, TOLERANCES, _initial, paper_metrics
-from wheelrail.profile_geometry import contact_tables
-from wheelrail.profiles import cant, load_profile, worn_wheel_z
+from wheelrail.profiles.conicity import conicity_table
+from wheelrail.io.bundled import bundled_vehicle_path
+from wheelrail.jobs.paper import PAPER_VALUES, TOLERANCES, paper_metrics
+from wheelrail.dynamics.initial import lateral_kick
+from wheelrail.profiles.tables import contact_tables
+from wheelrail.profiles.profile import cant, load_profile, worn_wheel_z
 
 PATH = bundled_vehicle_path("loco_2te116_worn_profile")
 DOC = tomllib.loads(PATH.read_text())
@@ -121,7 +122,7 @@ def test_profile_worn_loco_meets_the_paper():
     linear critical speed is 7.5 m/s and its cycle stays off the flange (see the CAVEAT in the
     vehicle file and the README); the conical loco_2te116_worn is the paper reproduction."""
     m = wr.bundled_vehicle("loco_2te116_worn_profile")
-    sol = wr.simulate(m, 30.0, 20.0, init=_initial(m, 0.008), solver="tsit5", n_save=4001)
+    sol = wr.simulate(m, 30.0, 20.0, init=lateral_kick(m, 0.008), solver="tsit5", n_save=4001)
     assert sol.success, sol.message
     met = paper_metrics(sol, 12.0)
     assert met["cycles_measured"] >= 5  # a sustained hunting cycle, not a decaying transient

@@ -1,0 +1,77 @@
+"""What every command shares: one-line argument errors, number types, the vehicle by
+name or path, ``--init NAME=VALUE``."""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+from .._util.errors import InputError
+
+__all__ = ["InputError", "Parser", "positive", "count", "load_vehicle", "parse_init"]
+
+class Parser(argparse.ArgumentParser):
+    """argparse with one-line errors (no usage dump): ``wheelrail …: error: …``, status 2."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def positive(name):
+    def parse(text):
+        try:
+            val = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"not a number ({text!r})") from None
+        if not math.isfinite(val) or val <= 0:
+            raise argparse.ArgumentTypeError(f"must be a finite number > 0 (got {text})")
+        return val
+    return parse
+
+
+def count(name, minimum):
+    def parse(text):
+        try:
+            val = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"not an integer ({text!r})") from None
+        if val < minimum:
+            raise argparse.ArgumentTypeError(f"must be >= {minimum} (got {val})")
+        return val
+    return parse
+
+
+def load_vehicle(vehicle):
+    from ..io.bundled import bundled_vehicle_path
+    from ..io.vehicle_file import VehicleFileError, load_vehicle
+
+    try:
+        path = bundled_vehicle_path(vehicle)
+    except FileNotFoundError:
+        raise InputError(f"VEHICLE: no such file or bundled vehicle: {vehicle}") from None
+    try:
+        return load_vehicle(path)
+    except VehicleFileError as err:
+        raise InputError(str(err)) from None
+
+
+def parse_init(items, model):
+    init = {}
+    names = model.state_names()
+    for item in items or []:
+        if "=" not in item:
+            raise InputError(f"--init: expected NAME=VALUE (got {item!r})")
+        key, val = item.split("=", 1)
+        key = key.strip()
+        if key not in names:
+            raise InputError(f"--init: unknown state '{key}' (known: {', '.join(names)})")
+        try:
+            num = float(val)
+        except ValueError:
+            raise InputError(f"--init {key}: not a number ({val!r})") from None
+        if not math.isfinite(num):
+            raise InputError(f"--init {key}: must be finite (got {val})")
+        init[key] = num
+    return init
+
+

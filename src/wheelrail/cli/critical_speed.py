@@ -1,0 +1,95 @@
+"""``wheelrail critical-speed``: argument parsing and the command."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from ._common import InputError, load_vehicle, positive
+
+def register(subparsers):
+    """Register ``wheelrail critical-speed VEHICLE --out DIR`` on the CLI's subparsers."""
+    p = subparsers.add_parser(
+        "critical-speed", help="nonlinear critical speed (limit cycles) beside the linear one",
+        description="Decreasing-speed sweep from a large perturbation (flange contact), "
+                    "vmapped over the speeds; the nonlinear critical speed is the lowest speed "
+                    "at which a limit cycle persists (amplitude of ws1.y above the threshold and "
+                    "not decaying between the last two windows), refined by bisection. Writes "
+                    "DIR/critical_speed.json and DIR/bifurcation.png (amplitude against speed "
+                    "with the linear critical speed); --map also DIR/stability_map.png.")
+    p.add_argument("vehicle", metavar="VEHICLE")
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--v-min", type=positive("--v-min"), default=10.0, help="lowest speed, m/s (default 10)")
+    p.add_argument("--v-max", type=positive("--v-max"), default=50.0, help="highest speed, m/s (default 50)")
+    p.add_argument("--n", type=int, default=21, help="speeds in the sweep (>= 2, default 21)")
+    p.add_argument("--t-end", type=positive("--t-end"), default=40.0, help="duration of each run, s (default 40)")
+    p.add_argument("--window", type=positive("--window"), default=None,
+                   help="length of each of the two measuring windows, s (default t_end/6)")
+    p.add_argument("--kick", type=positive("--kick"), default=None,
+                   help="initial lateral displacement of the leading bogie and its wheelsets, m "
+                        "(default: flange clearance + 1 mm)")
+    p.add_argument("--threshold", type=positive("--threshold"), default=1e-3,
+                   help="limit-cycle amplitude threshold, m (default 0.001)")
+    p.add_argument("--tol", type=positive("--tol"), default=0.1,
+                   help="width to which the bracket is bisected, m/s (default 0.1)")
+    p.add_argument("--fixed-dt", type=positive("--fixed-dt"), default=None,
+                   help="constant step, s (default: adaptive Tsit5)")
+    p.add_argument("--mode", choices=("any", "bogie"), default="any",
+                   help="which instabilities count: any limit cycle and mode (default), or only "
+                        "the running gear's (bogie/wheelset hunting; carbody modes, in which the "
+                        "carbody moves at the pivots at least half as much as ws1, are reported "
+                        "but not counted)")
+    p.add_argument("--map", action="store_true",
+                   help="also write the linear stability map over speed and conicity (conical wheels)")
+    p.add_argument("--quiet", action="store_true", help="no progress lines")
+    p.set_defaults(func=cmd_critical_speed)
+    return p
+
+
+def cmd_critical_speed(args) -> int:
+    import numpy as np
+
+    from ..jobs.critical_speed import (nonlinear_critical_speed, plot_bifurcation,
+                                       plot_stability_map, stability_map)
+    from ..plotting.figures import save
+    from .._util.files import atomic_write, json_safe
+
+    if args.v_min >= args.v_max:
+        raise InputError(f"--v-min, --v-max: need v-min < v-max (got {args.v_min:g} >= "
+                         f"{args.v_max:g} m/s)")
+    if args.n < 2:
+        raise InputError(f"--n: need at least 2 speeds (got {args.n})")
+    if args.window is not None and not 2 * args.window < args.t_end:
+        raise InputError(f"--window: need 2 window < t-end (got {args.window:g} s, t-end "
+                         f"{args.t_end:g} s)")
+    if args.fixed_dt is not None and not args.fixed_dt < args.t_end:
+        raise InputError("--fixed-dt: must be smaller than --t-end")
+    model = load_vehicle(args.vehicle)
+    if args.map and not hasattr(model.geometry, "conicity"):
+        raise InputError("--map: the vehicle's geometry has no conicity (profile geometry)")
+    say = (lambda s: None) if args.quiet else (lambda s: print(s, flush=True))
+    try:
+        res = nonlinear_critical_speed(
+            model, v_max=args.v_max, v_min=args.v_min, n_speeds=args.n, t_end=args.t_end,
+            kick=args.kick, amplitude_threshold=args.threshold, window=args.window,
+            tol=args.tol, fixed_dt=args.fixed_dt, mode=args.mode, progress=say)
+    except ValueError as err:
+        raise InputError(str(err).splitlines()[0]) from None
+    figures = {"bifurcation.png": plot_bifurcation(res)}
+    summary = res.as_dict()
+    if args.map:
+        c0 = float(model.geometry.conicity)
+        conic = np.linspace(0.5 * c0, 2.0 * c0, 13)
+        smap = stability_map(model, np.linspace(args.v_min, args.v_max, 41), conic,
+                             mode=args.mode)
+        figures["stability_map.png"] = plot_stability_map(smap)
+        summary["stability_map"] = smap.as_dict()
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    atomic_write(out / "critical_speed.json",
+                 lambda fh: json.dump(json_safe(summary), fh, indent=2, allow_nan=False))
+    for name, fig in figures.items():
+        save(fig, out / name)
+    print(f"{model.name}: {res.message}")
+    print(f"wrote {out / 'critical_speed.json'}, " + ", ".join(str(out / n) for n in figures))
+    return 0

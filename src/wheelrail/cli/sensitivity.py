@@ -1,0 +1,43 @@
+"""``wheelrail sensitivity``: argument parsing and the command."""
+
+from __future__ import annotations
+
+from ._common import InputError
+
+def register(subparsers):
+    """Register ``wheelrail sensitivity CONFIG.toml --out DIR`` on the CLI's subparsers."""
+    s = subparsers.add_parser(
+        "sensitivity", help="parameter sensitivities (elasticities) of a result",
+        description="Derivatives of a scalar result (max_flange_force, yaw_amplitude, wavelength,"
+                    " linear_critical_speed) with respect to every vehicle parameter (or those "
+                    "listed) in one reverse- or forward-mode pass, per the [sensitivity] table "
+                    "of CONFIG.toml (see wheelrail.jobs.sensitivity.load_sensitivity_config). Writes "
+                    "DIR/sensitivity.csv (ranked by |elasticity|), DIR/sensitivity.json and "
+                    "DIR/elasticities.png (top 20).")
+    s.add_argument("config", metavar="CONFIG.toml")
+    s.add_argument("--out", required=True, help="output folder")
+    s.add_argument("--top", type=int, default=None, help="rows printed and plotted (default: "
+                   "the config's top, else 20)")
+    s.set_defaults(func=cmd_sensitivity)
+    return s
+
+
+def cmd_sensitivity(args) -> int:
+    from ..jobs.sensitivity import (SensitivityConfigError, load_sensitivity_config,
+                                    run_sensitivity_config)
+
+    if args.top is not None and args.top < 1:
+        raise InputError(f"--top: must be >= 1 (got {args.top})")
+    try:
+        cfg = load_sensitivity_config(args.config)
+    except SensitivityConfigError as err:
+        raise InputError(str(err)) from None
+    if args.top is not None:
+        cfg["top"] = args.top
+    try:
+        table, paths = run_sensitivity_config(cfg, args.out)
+    except ValueError as err:  # e.g. no critical speed in the range
+        raise InputError(str(err).splitlines()[0]) from None
+    print(table.format(cfg["top"]))
+    print(f"({table.wall_s:.1f} s) wrote " + ", ".join(paths.values()))
+    return 0

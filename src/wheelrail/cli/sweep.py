@@ -1,0 +1,47 @@
+"""``wheelrail sweep``: argument parsing and the command."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ._common import InputError
+
+def register(subparsers):
+    """Register ``wheelrail sweep CONFIG.toml --out DIR [--quiet]`` on the CLI's subparsers."""
+    sw = subparsers.add_parser(
+        "sweep", help="parameter sweep (speeds x vehicle parameters) from a TOML file",
+        description="Run a vehicle over a grid of speeds and vehicle parameters (dotted paths "
+                    "such as flange.f0, geometry.conicity, primary.k_y[0]) described in "
+                    "CONFIG.toml (docs/sweep_format.md), batched with vmap, chunked to a "
+                    "memory limit, locally or on Dask. Writes DIR/sweep.csv (one row per "
+                    "point), DIR/sweep.json (config, timings, steps, table) and DIR/sweep.png.")
+    sw.add_argument("config", metavar="CONFIG.toml")
+    sw.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    sw.add_argument("--quiet", action="store_true", help="no progress bar")
+    sw.set_defaults(func=cmd_sweep)
+    return sw
+
+
+def cmd_sweep(args) -> int:
+    """``wheelrail sweep``: bad configuration → :class:`wheelrail.InputError` (one line,
+    exit 2); every point failed → SolveError (exit 1); nothing is written half-way."""
+    from ..jobs.sweep import _plan_config, load_sweep_config, run_sweep_config
+
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise InputError(f"--out: {out} exists and is not a folder")
+    try:
+        cfg = load_sweep_config(args.config)
+        plan = _plan_config(cfg, not args.quiet)  # every check, before anything runs
+    except ValueError as err:
+        raise InputError(str(err)) from None
+    res = run_sweep_config(cfg, out, progress=not args.quiet, plan=plan)
+    inf = res.info
+    print(f"{res.n_points} points in {inf['n_chunks']} chunks of {inf['chunk_size']} "
+          f"({inf['backend']}): {inf['wall_s']:.1f} s wall, compile {inf['compile_s']:.1f} s, "
+          f"steps mean {inf['steps']['mean']:.0f} / max {inf['steps']['max']}")
+    if res.n_failed:
+        first = next(m for m, ok in zip(res.table["message"], res.table["success"]) if not ok)
+        print(f"{res.n_failed} of {res.n_points} points failed (first: {first})")
+    print(f"wrote {out / 'sweep.csv'}, {out / 'sweep.json'}, {out / 'sweep.png'}")
+    return 0

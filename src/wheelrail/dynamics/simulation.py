@@ -1,0 +1,278 @@
+"""Time integration with diffrax: :func:`simulate` and its named :class:`Solution`.
+
+The solve uses x64, an adaptive step-size controller, ``SaveAt`` on a user grid and
+``throw=False``: a solve that fails returns its result code and message in
+:attr:`Solution.result` / :attr:`Solution.message` (and NaN beyond the failure) instead of
+raising inside a ``vmap`` or a fit. Gradients: ``jax.grad`` through :func:`simulate` uses
+diffrax's ``RecursiveCheckpointAdjoint`` (``adjoint="reverse"``, default);
+``jax.jacfwd``/``jax.jvp`` need ``adjoint="forward"`` (``diffrax.ForwardMode``).
+
+Solvers: ``"kvaerno5"`` (an L-stable ESDIRK method, fit for the stiffness of creep damping,
+whose time constants ``m·V/(2 f22)`` fall below a millisecond at low speed: at 2 m/s it needs
+~300 steps where Tsit5 needs >150 000) and ``"tsit5"`` (explicit, far cheaper per step, the
+faster choice above ~8 m/s). ``"auto"`` (default) picks Kvaerno5 below
+:data:`STIFF_SPEED` and Tsit5 above.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import diffrax
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+
+from ..contact.wheelset import WheelContact
+from .vehicle import VehicleModel, vector_field
+
+__all__ = ["simulate", "solve", "Solution", "make_solver", "make_adjoint", "choose_solver", "postprocess",
+           "result_message", "STIFF_SPEED"]
+
+#: Default checkpoints of the reverse-mode adjoint (see :func:`solve`); an argument of
+#: :func:`solve`/:func:`simulate`, never changed at run time.
+CHECKPOINTS = 128
+
+#: Below this running speed [m/s] ``solver="auto"`` uses the implicit Kvaerno5.
+STIFF_SPEED = 8.0
+
+
+def choose_solver(solver, speed):
+    """Resolve ``"auto"`` by the (concrete) running speed; traced speeds get ``tsit5``. A
+    solver object (``diffrax.AbstractSolver``) or another name is returned as it is."""
+    if not isinstance(solver, str) or solver != "auto":
+        return solver
+    try:
+        v = float(jnp.min(jnp.asarray(speed)))
+    except (TypeError, jax.errors.ConcretizationTypeError):
+        return "tsit5"
+    return "kvaerno5" if v < STIFF_SPEED else "tsit5"
+
+
+def make_solver(name, rtol: float, atol: float):
+    """Solver and step-size controller: by name (``kvaerno5``, ``kvaerno3``, ``tsit5``,
+    ``dopri5``), or a ``diffrax.AbstractSolver`` object used as it is; the controller is a
+    PID controller at ``rtol``/``atol``."""
+    if isinstance(name, diffrax.AbstractSolver):
+        return name, diffrax.PIDController(rtol=rtol, atol=atol)
+    solvers = {
+        "kvaerno5": diffrax.Kvaerno5,
+        "kvaerno3": diffrax.Kvaerno3,
+        "tsit5": diffrax.Tsit5,
+        "dopri5": diffrax.Dopri5,
+    }
+    if name not in solvers:
+        raise ValueError(f"unknown solver '{name}' (known: {', '.join(solvers)})")
+    solver = solvers[name]()
+    if name.startswith("kvaerno"):
+        root = diffrax.with_stepsize_controller_tols(diffrax.VeryChord)()
+        solver = solvers[name](root_finder=root)
+    return solver, diffrax.PIDController(rtol=rtol, atol=atol)
+
+
+def make_adjoint(adjoint, checkpoints: int | None = CHECKPOINTS):
+    """The adjoint object: a ``diffrax.AbstractAdjoint`` as it is, ``"forward"`` →
+    ``diffrax.ForwardMode()``, ``"reverse"`` → ``RecursiveCheckpointAdjoint(checkpoints)``."""
+    if isinstance(adjoint, diffrax.AbstractAdjoint):
+        return adjoint
+    if adjoint == "forward":
+        return diffrax.ForwardMode()
+    if adjoint == "reverse":
+        return diffrax.RecursiveCheckpointAdjoint(checkpoints=checkpoints)
+    raise ValueError(f"adjoint: must be 'reverse', 'forward' or a diffrax adjoint (got {adjoint!r})")
+
+
+class Solution(eqx.Module):
+    """A run as named arrays. ``t`` (nt,); ``state`` (nt, n_state) with ``names``;
+    per-wheelset ``y, psi, vy, vpsi, omega`` (nt, nw); per-bogie ``bogie_y, bogie_psi``
+    (nt, nb); ``carbody_y, carbody_psi`` (nt,) or empty; ``contact`` a
+    :class:`~wheelrail.contact.wheelset.WheelContact` with per-wheel arrays (nt, nw, 2).
+    ``result`` diffrax result code (0 = success), ``num_steps`` accepted steps."""
+
+    t: jnp.ndarray
+    state: jnp.ndarray
+    y: jnp.ndarray
+    psi: jnp.ndarray
+    vy: jnp.ndarray
+    vpsi: jnp.ndarray
+    omega: jnp.ndarray
+    bogie_y: jnp.ndarray
+    bogie_psi: jnp.ndarray
+    carbody_y: jnp.ndarray
+    carbody_psi: jnp.ndarray
+    contact: WheelContact
+    result: jnp.ndarray
+    num_steps: jnp.ndarray
+    speed: jnp.ndarray
+    names: tuple = eqx.field(static=True)
+
+    @property
+    def success(self) -> bool:
+        return bool(jnp.all(self.result == 0))
+
+    @property
+    def message(self) -> str:
+        """Human-readable outcome of the solve (diffrax's result message)."""
+        codes = jnp.atleast_1d(self.result)
+        bad = [int(c) for c in codes if int(c) != 0]
+        if not bad:
+            return "success"
+        return "; ".join(sorted({result_message(c) for c in bad}))
+
+
+def result_message(code: int) -> str:
+    """diffrax's own message for a result code (first line), with the code's name."""
+    names = {int(v._value): k for k, v in diffrax.RESULTS._name_to_item.items()}  # noqa: SLF001
+    msgs = diffrax.RESULTS._index_to_message  # noqa: SLF001
+    if 0 <= code < len(msgs):
+        return f"{names.get(code, code)}: {msgs[code].splitlines()[0]}"
+    return f"diffrax result code {code}"
+
+
+class _Raw(NamedTuple):
+    ys: jnp.ndarray
+    result: jnp.ndarray
+    num_steps: jnp.ndarray
+
+
+def solve(
+    model: VehicleModel,
+    speed,
+    y0,
+    ts,
+    *,
+    solver: str = "auto",
+    rtol: float = 1e-6,
+    atol: float = 1e-8,
+    max_steps: int = 200_000,
+    adjoint="reverse",
+    dt0: float = 1e-4,
+    fixed_dt: float | None = None,
+    track=None,
+    s0=0.0,
+    checkpoints: int | None = CHECKPOINTS,
+    stepsize_controller=None,
+) -> _Raw:
+    """Integrate the vehicle from ``y0`` over the save grid ``ts`` (``ts[0]`` is the start).
+
+    Pure and differentiable; returns the saved states, the result code and the step count.
+    The state vector's scale is mixed (metres, radians, rad/s), so the absolute tolerance is
+    applied per component after scaling by :func:`_state_scale`. ``fixed_dt`` replaces the
+    adaptive controller by constant steps (for derivative checks against finite differences,
+    which then differentiate exactly the same discrete map). ``track``: a
+    :class:`wheelrail.track.layout.Track` (None: straight, perfect track), with the vehicle's reference
+    point at ``s0 + V t``.
+
+    Options are objects, as in diffrax, with strings as shorthands: ``solver`` a
+    ``diffrax.AbstractSolver`` or ``"auto"``/``"tsit5"``/``"dopri5"``/``"kvaerno5"``/
+    ``"kvaerno3"``; ``adjoint`` a ``diffrax.AbstractAdjoint`` or ``"reverse"``
+    (``RecursiveCheckpointAdjoint(checkpoints=checkpoints)``) / ``"forward"``
+    (``ForwardMode``, for ``jax.jacfwd``/``jax.jvp``); ``stepsize_controller`` a
+    ``diffrax.AbstractStepSizeController`` replacing the PID controller at ``rtol``/``atol``."""
+    args = model.run_args(speed, track, s0)
+    ts = jnp.asarray(ts, dtype=float)
+    slv, ctrl = make_solver(choose_solver(solver, speed), rtol, atol)
+    if stepsize_controller is not None:
+        ctrl = stepsize_controller
+    if fixed_dt is not None:
+        ctrl, dt0 = diffrax.ConstantStepSize(), fixed_dt
+    # Reverse mode uses a fixed number of checkpoints: with checkpoints=None (diffrax's online
+    # treeverse sized from max_steps) diffrax 0.7.2 / equinox 0.13.8 returned gradients of
+    # this model that disagreed with finite differences and forward mode by up to 50 % once a
+    # run had more than ~3000 steps (tests/test_gradients.py guards this).
+    adj = make_adjoint(adjoint, checkpoints)
+    scale = _state_scale(model, args.speed)
+    term = diffrax.ODETerm(_scaled_field)
+    sol = diffrax.diffeqsolve(
+        term, slv, t0=ts[0], t1=ts[-1], dt0=dt0, y0=jnp.asarray(y0) / scale,
+        args=(args, scale), saveat=diffrax.SaveAt(ts=ts), stepsize_controller=ctrl,
+        max_steps=max_steps, throw=False, adjoint=adj,
+    )
+    return _Raw(sol.ys * scale, sol.result._value, sol.stats["num_accepted_steps"])  # noqa: SLF001
+
+
+def _scaled_field(t, z, args):
+    run, scale = args
+    return vector_field(t, z * scale, run) / scale
+
+
+def _state_scale(model: VehicleModel, speed):
+    """Typical magnitudes of the states: 10 mm, 3 mrad, their rates at V, and V/r0 for spin."""
+    nq = model.n_q
+    names = model.state_names()
+    pos = jnp.array([0.01 if n.endswith(".y") else 0.003 for n in names[:nq]])
+    vel = pos * jnp.maximum(speed, 1.0) / 3.0
+    om = jnp.full(model.n_wheelsets, 1.0) * speed / model.geometry.r0
+    return jnp.concatenate([pos, vel, om])
+
+
+@eqx.filter_jit
+def _simulate_jit(model, speed, y0, ts, solver, rtol, atol, max_steps, adjoint, track, s0,
+                  checkpoints):
+    raw = solve(model, speed, y0, ts, solver=solver, rtol=rtol, atol=atol,
+                max_steps=max_steps, adjoint=adjoint, track=track, s0=s0,
+                checkpoints=checkpoints)
+    return raw, postprocess(model, speed, raw.ys, ts, track, s0)
+
+
+def postprocess(model: VehicleModel, speed, ys, ts=None, track=None, s0=0.0):
+    """Wheelset kinematics and per-wheel contact of saved states ``ys``: ``(y, psi, vy, vpsi,
+    contact)`` of every wheelset (also the rigidly mounted ones)."""
+    asm = model.assemble()
+    trk = None if track is None else model.track_inputs(asm, track, speed, s0 + speed * ts)
+    con = model.contact(asm, speed, ys, trk)
+    yw, pw, vyw, vpw = model.wheelset_kinematics(asm, ys)
+    return yw, pw, vyw, vpw, con
+
+
+def simulate(
+    model: VehicleModel,
+    speed,
+    t_end: float | None = None,
+    *,
+    y0=None,
+    init: dict | None = None,
+    ts=None,
+    n_save: int = 1001,
+    solver: str = "auto",
+    rtol: float = 1e-6,
+    atol: float = 1e-8,
+    max_steps: int = 200_000,
+    adjoint="reverse",
+    track=None,
+    s0: float = 0.0,
+    checkpoints: int | None = CHECKPOINTS,
+) -> Solution:
+    """Run ``model`` at ``speed`` [m/s] to ``t_end`` [s] and return a named :class:`Solution`.
+
+    ``init`` sets named initial states (``{"ws1.y": 0.005}``) on the centred state; ``y0``
+    gives the whole state vector instead. ``ts`` is the save grid (default ``n_save`` points on
+    [0, t_end]). ``track`` (:class:`wheelrail.track.layout.Track`, default straight) with the
+    vehicle's reference point at ``s0 + V t``; y and ψ are then relative to the local track.
+    Compiled once per vehicle structure, solver and grid length."""
+    if ts is None:
+        if t_end is None:
+            raise ValueError("give t_end or ts")
+        ts = jnp.linspace(0.0, t_end, n_save)
+    if y0 is None:
+        y0 = model.initial_state(speed, **(init or {}))
+    solver = choose_solver(solver, speed)
+    speed = jnp.asarray(speed, dtype=float)
+    raw, (yw, pw, vyw, vpw, con) = _simulate_jit(
+        model, speed, jnp.asarray(y0, dtype=float), jnp.asarray(ts, dtype=float),
+        solver, rtol, atol, max_steps, adjoint, track, jnp.asarray(s0, dtype=float), checkpoints)
+    nq = model.n_q
+    names = model.state_names()
+    bodies = [n[:-2] for n in names[:nq:2]]
+    b_idx = [i for i, n in enumerate(bodies) if n.startswith("bogie")]
+    c_idx = [i for i, n in enumerate(bodies) if n == "carbody"]
+    q = raw.ys[:, :nq]
+    pick = lambda idx, off: q[:, [2 * i + off for i in idx]]  # noqa: E731
+    return Solution(
+        t=jnp.asarray(ts), state=raw.ys, y=yw, psi=pw, vy=vyw, vpsi=vpw,
+        omega=raw.ys[:, 2 * nq:], bogie_y=pick(b_idx, 0), bogie_psi=pick(b_idx, 1),
+        carbody_y=pick(c_idx, 0)[:, 0] if c_idx else jnp.zeros(0),
+        carbody_psi=pick(c_idx, 1)[:, 0] if c_idx else jnp.zeros(0),
+        contact=con, result=raw.result, num_steps=raw.num_steps, speed=speed,
+        names=tuple(names),
+    )

@@ -1,0 +1,409 @@
+"""The vehicle file format (TOML) and its validating reader.
+
+Every section and key is listed in :data:`SCHEMA`; see ``docs/vehicle_format.md`` and the
+examples in ``src/wheelrail/data/vehicles/``. Numbers are SI; strings ``"number unit"`` are converted
+(``"1050 mm"``, ``"226 kN"``, ``"65 deg"``). A missing key, an unknown key, a wrong unit, a
+NaN/inf, or a value out of range raises :class:`VehicleFileError` with one line that names
+the field.
+"""
+
+from __future__ import annotations
+
+from .._util.errors import InputError
+
+import math
+import tomllib
+from pathlib import Path
+
+import jax.numpy as jnp
+
+from ..contact.creep import TkachenkoLaw
+from ..contact.flange import FlangeContact
+from ..contact.geometry import ConicalWheel
+from .._util.units import UnitError, parse_quantity
+from ..dynamics.vehicle import (
+    PARENT_CARBODY,
+    PARENT_NONE,
+    PARENT_TRACK,
+    Bodies,
+    Suspension,
+    Traction,
+    VehicleModel,
+    Wheelsets,
+)
+
+__all__ = ["VehicleFileError", "load_vehicle", "vehicle_from_dict", "SCHEMA"]
+
+POS, NONNEG, ANY = "> 0", ">= 0", "any"
+
+# section -> key -> (dimension, constraint, default or None = required)
+SCHEMA: dict[str, dict[str, tuple]] = {
+    "geometry": {
+        "kind": ("text", ("conical", "profile"), "conical"),
+        "r0": ("length", POS, None),
+        "half_contact_base": ("length", POS, None),
+        "conicity": ("dimensionless", POS, None),
+        "flange_clearance": ("length", POS, None),
+        "flange_angle": ("angle", (0.0, math.pi / 2), None),
+        "flange_dr": ("length", NONNEG, None),
+        "flange_offset": ("length", NONNEG, None),
+    },
+    # [geometry] with kind = "profile": contact geometry from wheel and rail profiles
+    "geometry.profile": {
+        "kind": ("text", ("profile",), None),
+        "wheel": ("path", None, None),
+        "rail": ("path", None, None),
+        "rail_cant": ("dimensionless", NONNEG, 0.025),
+        "r0": ("length", POS, None),
+        "gauge": ("length", POS, None),
+        "half_contact_base": ("length", POS, None),
+        "flange_thinning": ("length", NONNEG, 0.0),
+        "tread_hollow": ("length", NONNEG, 0.0),
+        "hollow_center": ("length", ANY, 0.0),
+        "hollow_width": ("length", POS, "60 mm"),
+        "thinning_max": ("length", POS, "10 mm"),
+    },
+    "creep": {
+        "law": ("text", ("tkachenko", "kalker_linear", "polach"), "tkachenko"),
+        "psi0": ("dimensionless", POS, None),
+        # scale c_x, c_y so that the initial slopes equal Kalker's f11, f22 at the static load
+        "scale_to_kalker": ("bool", None, False),
+        "E": ("pressure", POS, "210 GPa"),
+        "nu": ("dimensionless", (0.0, 0.5), 0.28),
+        "rail_head_radius": ("length", POS, "300 mm"),
+        **{f"{p}{ax}": ("dimensionless", NONNEG if p in "ab" else POS, None)
+           for ax in "xy" for p in "abcdeg"},
+    },
+    # [creep] with law = "kalker_linear": Kalker's linear theory, f11 and f22 from the Hertz
+    # ellipse of the static wheel load (wheelrail.contact.hertz)
+    "creep.kalker": {
+        "law": ("text", ("kalker_linear",), None),
+        "E": ("pressure", POS, "210 GPa"),
+        "nu": ("dimensionless", (0.0, 0.5), 0.28),
+        "rail_head_radius": ("length", POS, "300 mm"),
+        "saturation_mu": ("dimensionless", NONNEG, 0.0),
+    },
+    # [creep] with law = "polach": Polach (2005), falling friction; ellipse and Kalker's
+    # c11, c22 from the Hertz contact of the static wheel load (wheelrail.contact.polach)
+    "creep.polach": {
+        "law": ("text", ("polach",), None),
+        "k_a": ("dimensionless", POS, None),  # 0 < kS <= kA <= 1, checked with the law
+        "k_s": ("dimensionless", POS, None),
+        "mu0": ("dimensionless", POS, None),
+        "A": ("dimensionless", (0.0, 1.0), None),
+        "B": ("dimensionless", NONNEG, None),  # [s/m]
+        "E": ("pressure", POS, "210 GPa"),
+        "nu": ("dimensionless", (0.0, 0.5), 0.28),
+        "rail_head_radius": ("length", POS, "300 mm"),
+        "speed_ref": ("speed", POS, "20 m/s"),
+    },
+    "flange": {
+        "f0": ("dimensionless", (0.0, 1.0), None),
+        "rail_stiffness": ("stiffness", POS, None),
+        "onset_width": ("length", POS, "0.5 mm"),
+        "v_reg": ("speed", POS, "0.01 m/s"),
+    },
+    "traction": {
+        "c0": ("dimensionless", NONNEG, 0.0),
+        "c1": ("dimensionless", NONNEG, 0.0),
+        "c2": ("dimensionless", NONNEG, 0.0),
+    },
+    "wheelset": {
+        "mass": ("mass", POS, None),
+        "yaw_inertia": ("inertia", POS, None),
+        "spin_inertia": ("inertia", POS, None),
+        "axle_load": ("force", POS, None),
+    },
+    "primary": {
+        "k_y": ("stiffness", NONNEG, None),
+        "c_y": ("damping", NONNEG, 0.0),
+        "k_psi": ("rot_stiffness", NONNEG, None),
+        "c_psi": ("rot_damping", NONNEG, 0.0),
+    },
+    "bogie": {
+        "mass": ("mass", POS, None),
+        "yaw_inertia": ("inertia", POS, None),
+    },
+    "secondary": {
+        "k_y": ("stiffness", NONNEG, None),
+        "c_y": ("damping", NONNEG, 0.0),
+        "k_psi": ("rot_stiffness", NONNEG, None),
+        "c_psi": ("rot_damping", NONNEG, 0.0),
+    },
+    "carbody": {
+        "mass": ("mass", POS, None),
+        "yaw_inertia": ("inertia", POS, None),
+    },
+    "layout": {
+        "carbody": ("bool", None, None),
+        "bogie_x": ("length[]", ANY, None),
+        "bogie_mount": ("text", ("carbody", "track", "free"), "carbody"),
+        "wheelset_x": ("length[]", ANY, None),
+        "wheelset_mount": ("text", ("elastic", "rigid", "track", "free"), None),
+    },
+}
+TOP_LEVEL = {"name", "description", "assumptions"}
+
+
+class VehicleFileError(InputError):
+    """A vehicle file that cannot be used; the message is one line naming the field."""
+
+
+def _check(field: str, val: float, constraint) -> float:
+    if not math.isfinite(val):
+        raise VehicleFileError(f"{field}: must be a finite number (got {val})")
+    if constraint == POS and not val > 0:
+        raise VehicleFileError(f"{field}: must be > 0 (got {val:g})")
+    if constraint == NONNEG and not val >= 0:
+        raise VehicleFileError(f"{field}: must be >= 0 (got {val:g})")
+    if isinstance(constraint, tuple) and not constraint[0] < val < constraint[1]:
+        raise VehicleFileError(
+            f"{field}: must lie in ({constraint[0]:g}, {constraint[1]:g}) in SI (got {val:g})")
+    return val
+
+
+def _read(section: str, key: str, raw, spec):
+    dim, constraint, _ = spec
+    field = f"[{section}] {key}"
+    if dim == "text":
+        if not isinstance(raw, str) or raw not in constraint:
+            raise VehicleFileError(f"{field}: must be one of {', '.join(constraint)} (got {raw!r})")
+        return raw
+    if dim == "path":
+        if not isinstance(raw, str) or not raw.strip():
+            raise VehicleFileError(f"{field}: must be a profile name or a file path (got {raw!r})")
+        return raw
+    if dim == "bool":
+        if not isinstance(raw, bool):
+            raise VehicleFileError(f"{field}: must be true or false (got {raw!r})")
+        return raw
+    if dim.endswith("[]"):
+        if not isinstance(raw, list):
+            raise VehicleFileError(f"{field}: must be a list (got {raw!r})")
+        return [_read(section, f"{key}[{i}]", v, (dim[:-2], constraint, None))
+                for i, v in enumerate(raw)]
+    try:
+        val = parse_quantity(raw, dim)
+    except UnitError as err:
+        raise VehicleFileError(f"{field}: {err}") from None
+    return _check(field, val, constraint)
+
+
+def _section(doc: dict, section: str, needed: bool) -> dict | None:
+    raw = doc.get(section.split(".")[0])
+    if raw is None:
+        if needed:
+            raise VehicleFileError(f"[{section}]: missing section")
+        return None
+    if not isinstance(raw, dict):
+        raise VehicleFileError(f"[{section}]: must be a table")
+    schema = SCHEMA[section]
+    name = section.split(".")[0]
+    for key in raw:
+        if key not in schema:
+            raise VehicleFileError(
+                f"[{name}] {key}: unknown key (known: {', '.join(schema)})")
+    out = {}
+    for key, spec in schema.items():
+        if key in raw:
+            out[key] = _read(name, key, raw[key], spec)
+        elif spec[2] is not None:
+            out[key] = _read(name, key, spec[2], spec)
+        else:
+            raise VehicleFileError(f"[{name}] {key}: missing key")
+    return out
+
+
+def _kalker_f(creep: dict, wheel_load: float, r0: float):
+    """Kalker's f11, f22 [N] from the Hertz ellipse of a wheel of rolling radius r0 on a rail
+    head of radius rail_head_radius (conical tread: no transverse wheel curvature)."""
+    from ..contact.hertz import hertz_ellipse, kalker_stiffness, relative_curvatures
+
+    a_c, b_c = relative_curvatures(r0, jnp.inf, creep["rail_head_radius"])
+    a, b, _ = hertz_ellipse(wheel_load, a_c, b_c, E=creep["E"], nu=creep["nu"])
+    g = creep["E"] / (2.0 * (1.0 + creep["nu"]))
+    f11, f22, _ = kalker_stiffness(a, b, g, creep["nu"])
+    return f11, f22
+
+
+def _creep_law(creep: dict, wheel_load: float, r0: float):
+    """Tkachenko's law (optionally scaled to Kalker's slopes), Kalker's linear law or
+    Polach's (2005) law."""
+    from ..contact.hertz import KalkerLinear, scale_tkachenko
+
+    if creep["law"] == "polach":
+        from ..contact.polach import PolachLaw
+
+        if creep["k_a"] > 1.0:
+            raise VehicleFileError(f"[creep] k_a: must be <= 1 (got {creep['k_a']:g})")
+        if creep["k_s"] > creep["k_a"]:
+            raise VehicleFileError("[creep] k_s: must not exceed k_a (Polach: kS <= kA <= 1)")
+        return PolachLaw.from_contact(
+            creep["k_a"], creep["k_s"], creep["mu0"], creep["A"], creep["B"], wheel_load, r0,
+            creep["rail_head_radius"], creep["speed_ref"], E=creep["E"], nu=creep["nu"])
+    if creep["law"] == "kalker_linear":
+        f11, f22 = _kalker_f(creep, wheel_load, r0)
+        mu = creep["saturation_mu"]
+        return KalkerLinear(f11=jnp.asarray(f11), f22=jnp.asarray(f22),
+                            mu=jnp.asarray(mu) if mu > 0 else None)
+    keys = ("psi0", *(f"{p}{ax}" for ax in "xy" for p in "abcdeg"))
+    law = TkachenkoLaw(**{k: jnp.asarray(creep[k]) for k in keys})
+    if creep["scale_to_kalker"]:
+        f11, f22 = _kalker_f(creep, wheel_load, r0)
+        law = scale_tkachenko(law, f11, f22, wheel_load)
+    return law
+
+
+def _profile_geometry(geo: dict, base_dir):
+    """Tabulated contact geometry of the profile pair over the shift and over flange thinning
+    0…thinning_max (6 tables), evaluated at the file's flange_thinning."""
+    import numpy as np
+
+    from ..profiles.tables import build_profile_geometry
+    from ..profiles.profile import ProfileError, cant, load_profile, worn_wheel_z
+
+    def resolve(name):
+        p = Path(base_dir) / name if base_dir is not None else Path(name)
+        return str(p) if p.suffix and p.exists() else name
+
+    if geo["flange_thinning"] > geo["thinning_max"]:
+        raise VehicleFileError(
+            f"[geometry] flange_thinning: exceeds thinning_max ({geo['flange_thinning']:g} m)")
+    try:
+        wheel = load_profile(resolve(geo["wheel"]))
+        rail = load_profile(resolve(geo["rail"]))
+    except ProfileError as err:
+        raise VehicleFileError(f"[geometry] {err}") from None
+    except (FileNotFoundError, KeyError, ValueError) as err:
+        raise VehicleFileError(f"[geometry] wheel/rail: {err}") from None
+    if getattr(rail, "kind", "rail") != "rail" or getattr(wheel, "kind", "wheel") != "wheel":
+        raise VehicleFileError("[geometry] wheel/rail: a wheel profile and a rail profile are needed")
+    if geo["rail_cant"] > 0 and not getattr(rail, "canted", False):
+        rail = cant(rail, geo["rail_cant"])
+    wy = np.asarray(wheel.y)
+    hollow = geo["tread_hollow"]
+    hollow_kw = {"hollow_center": geo["hollow_center"], "hollow_width": geo["hollow_width"]}
+
+    def wheel_at(thinning):
+        return wy, np.asarray(worn_wheel_z(wy, wheel, thinning, hollow, **hollow_kw))
+
+    grid = np.linspace(0.0, geo["thinning_max"], 6)
+    try:
+        return build_profile_geometry(
+            wheel_at, np.asarray(rail.y), np.asarray(rail.z), r0=geo["r0"], gauge=geo["gauge"],
+            taping_half=geo["half_contact_base"], wear_values=grid, wear=geo["flange_thinning"])
+    except ValueError as err:
+        raise VehicleFileError(f"[geometry] profiles: {err}") from None
+
+
+def vehicle_from_dict(doc: dict, base_dir=None) -> VehicleModel:
+    """Build a :class:`VehicleModel` from a parsed vehicle document (see :data:`SCHEMA`)."""
+    for key in doc:
+        if key not in SCHEMA and key not in TOP_LEVEL:
+            raise VehicleFileError(
+                f"{key}: unknown section (known: {', '.join([*SCHEMA, *sorted(TOP_LEVEL)])})")
+    layout = _section(doc, "layout", True)
+    has_body = layout["carbody"]
+    nb = len(layout["bogie_x"])
+    mount = layout["wheelset_mount"]
+    if nb == 0 and mount in ("elastic", "rigid"):
+        raise VehicleFileError(
+            f"[layout] wheelset_mount: '{mount}' needs bogies (bogie_x is empty); use track or free")
+    if nb > 0 and mount in ("track", "free"):
+        raise VehicleFileError(
+            f"[layout] wheelset_mount: '{mount}' is for vehicles without bogies; use elastic or rigid")
+    if has_body and nb == 0:
+        raise VehicleFileError("[layout] carbody: a carbody needs bogies (bogie_x is empty)")
+    if layout["bogie_mount"] == "carbody" and nb and not has_body:
+        raise VehicleFileError("[layout] bogie_mount: 'carbody' but carbody = false")
+    if has_body and layout["bogie_mount"] != "carbody":
+        raise VehicleFileError(
+            f"[layout] bogie_mount: '{layout['bogie_mount']}' leaves the carbody unsupported; use carbody")
+    if not has_body and "carbody" in doc:
+        raise VehicleFileError("[carbody]: given but [layout] carbody = false")
+    if not layout["wheelset_x"]:
+        raise VehicleFileError("[layout] wheelset_x: needs at least one wheelset")
+
+    raw_geo = doc.get("geometry")
+    profile_kind = isinstance(raw_geo, dict) and raw_geo.get("kind") == "profile"
+    geo = _section(doc, "geometry.profile" if profile_kind else "geometry", True)
+    raw_creep = doc.get("creep")
+    law_name = raw_creep.get("law") if isinstance(raw_creep, dict) else None
+    variant = {"kalker_linear": "creep.kalker", "polach": "creep.polach"}.get(law_name, "creep")
+    creep = _section(doc, variant, True)
+    fl = _section(doc, "flange", True)
+    tr = _section(doc, "traction", False) or _section({"traction": {}}, "traction", True)
+    ws = _section(doc, "wheelset", True)
+    prim = _section(doc, "primary", mount in ("elastic", "track"))
+    bog = _section(doc, "bogie", nb > 0)
+    sec = _section(doc, "secondary", nb > 0 and layout["bogie_mount"] != "free")
+    body = _section(doc, "carbody", has_body)
+    if not profile_kind and geo["flange_offset"] >= geo["half_contact_base"]:
+        raise VehicleFileError("[geometry] flange_offset: must be smaller than half_contact_base")
+
+    geometry = (_profile_geometry(geo, base_dir) if profile_kind else ConicalWheel(
+        r0=jnp.asarray(geo["r0"]), b=jnp.asarray(geo["half_contact_base"]),
+        conicity=jnp.asarray(geo["conicity"]),
+        flange_clearance=jnp.asarray(geo["flange_clearance"]),
+        flange_angle=jnp.asarray(geo["flange_angle"]),
+        flange_dr=jnp.asarray(geo["flange_dr"]),
+        flange_offset=jnp.asarray(geo["flange_offset"])))
+    # static tread normal load of the centred wheelset, N1 = Q / cos δ1 (eq. 18 without flange)
+    tread_load = ws["axle_load"] / 2.0 / float(jnp.cos(geometry.tread(0.0)[1][0]))
+
+    xs_in_bogie = layout["wheelset_x"]
+    if nb:
+        ws_x = [x for _ in range(nb) for x in xs_in_bogie]
+        ws_parent = tuple(i for i in range(nb) for _ in xs_in_bogie)
+    else:
+        ws_x = list(xs_in_bogie)
+        ws_parent = tuple(PARENT_TRACK if mount == "track" else PARENT_NONE for _ in ws_x)
+    nw = len(ws_x)
+    arr = lambda v, n: jnp.full((n,), float(v))  # noqa: E731
+    zero_susp = lambda n: Suspension(*(jnp.zeros(n) for _ in range(4)))  # noqa: E731
+    bogie_parent = {"carbody": PARENT_CARBODY, "track": PARENT_TRACK, "free": PARENT_NONE}[
+        layout["bogie_mount"]]
+    return VehicleModel(
+        wheelsets=Wheelsets(
+            mass=arr(ws["mass"], nw), yaw_inertia=arr(ws["yaw_inertia"], nw),
+            spin_inertia=arr(ws["spin_inertia"], nw),
+            wheel_load=arr(ws["axle_load"] / 2.0, nw), x=jnp.asarray(ws_x, dtype=float)),
+        primary=(Suspension(*(arr(prim[k], nw) for k in ("k_y", "c_y", "k_psi", "c_psi")))
+                 if prim else zero_susp(nw)),
+        bogies=Bodies(
+            mass=arr(bog["mass"], nb) if bog else jnp.zeros(0),
+            yaw_inertia=arr(bog["yaw_inertia"], nb) if bog else jnp.zeros(0),
+            x=jnp.asarray(layout["bogie_x"], dtype=float).reshape(nb)),
+        secondary=(Suspension(*(arr(sec[k], nb) for k in ("k_y", "c_y", "k_psi", "c_psi")))
+                   if sec else zero_susp(nb)),
+        carbody=(Bodies(arr(body["mass"], 1), arr(body["yaw_inertia"], 1), jnp.zeros(1))
+                 if body else Bodies(jnp.zeros(0), jnp.zeros(0), jnp.zeros(0))),
+        geometry=geometry,
+        creep=_creep_law(creep, tread_load, geo["r0"]),
+        flange=FlangeContact(**{k: jnp.asarray(v) for k, v in fl.items()}),
+        traction=Traction(**{k: jnp.asarray(v) for k, v in tr.items()}),
+        wheelset_parent=ws_parent,
+        wheelset_rigid=tuple(mount == "rigid" for _ in range(nw)),
+        bogie_parent=tuple(bogie_parent for _ in range(nb)),
+        has_carbody=has_body,
+        name=str(doc.get("name", "vehicle")),
+    )
+
+
+def load_vehicle(path) -> VehicleModel:
+    """Read and validate a vehicle TOML file (see ``docs/vehicle_format.md``)."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as err:
+        raise VehicleFileError(f"{path}: cannot read ({err.strerror})") from None
+    except UnicodeDecodeError:
+        raise VehicleFileError(f"{path}: not a UTF-8 text file") from None
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise VehicleFileError(f"{path}: not valid TOML ({err})") from None
+    try:
+        return vehicle_from_dict(doc, base_dir=path.parent)
+    except VehicleFileError as err:
+        raise VehicleFileError(f"{path.name}: {err}") from None

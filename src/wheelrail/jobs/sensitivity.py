@@ -1,0 +1,907 @@
+r"""Parameter sensitivities of a scalar result of a vehicle: every parameter in one call.
+
+Parameters
+----------
+:func:`parameter_table` lists every differentiable scalar of a
+:class:`~wheelrail.dynamics.vehicle.VehicleModel`: every element of every floating-point array leaf of
+the pytree, with a dotted name (``wheelsets.mass[0]``, ``primary.k_y[3]``,
+``geometry.conicity``, ``creep.cx``, ``flange.f0`` …), its value (SI) and its unit where known.
+Bracketed indices are **array indices from 0**: ``wheelsets.mass[0]`` belongs to wheelset 1
+(``ws1``), ``bogies.x[1]`` to bogie 2. A bare leaf name (``primary.k_y``) selects every element.
+
+Derivatives
+-----------
+:func:`sensitivities` returns ``d(result)/d(p)`` for all (or the named) parameters from one
+derivative pass: ``mode="reverse"`` is one ``jax.grad`` through the diffrax solve (the
+checkpointed ``RecursiveCheckpointAdjoint``), whose cost does not grow with the number of
+parameters; ``mode="forward"`` is ``jax.jacfwd`` (one batched ``jvp`` per parameter through
+``diffrax.ForwardMode``), cheaper for a handful of parameters; ``"auto"`` takes reverse mode
+above :data:`AUTO_REVERSE_ABOVE` parameters. Each row also has the normalised sensitivity
+(elasticity) ``e = p/f · df/dp`` (the relative change of the result per relative change of the
+parameter); rows are ranked by ``|e|``. A parameter whose value is 0 (a position ``x = 0``) has
+``e = 0`` by definition; its derivative is still reported.
+
+Ready results (:class:`ScalarResult`, each ``result(model, adjoint)`` → scalar)
+-------------------------------------------------------------------------------
+* :func:`max_flange_force` — smooth maximum of every flange normal force N2 of the run,
+  ``τ·log Σ exp(N2/τ)`` (log-sum-exp) with temperature ``τ = 500 N`` by default: it exceeds
+  the sampled maximum by at most ``τ·ln n`` (n samples, usually far less since a peak spans
+  several samples) and is smooth in the parameters;
+* :func:`yaw_amplitude` — smooth maximum of ``|ψ|`` of the wheelsets over ``t ≥ settle``
+  (log-sum-exp over ``+ψ`` and ``−ψ``, ``τ = 1e-5 rad``);
+* :func:`wavelength` — ``V × period``. By default (``method="crossings"``) the period comes from
+  the upward zero crossings of ``ws1.y − mean`` over ``t ≥ settle``, each crossing time
+  interpolated linearly between samples: ``(t_last − t_first)/(n − 1)`` is differentiable
+  wherever the number of crossings does not change (the crossings are located on the primal
+  values, the interpolated times carry the derivative). ``method="linear"`` gives instead
+  ``2πV/Im λ`` of the least-damped oscillatory eigenvalue at the centred equilibrium (the
+  kinematic-mode wavelength of the linearised motion, no simulation), with the eigenvalue
+  derivative below;
+* :func:`linear_critical_speed` — :func:`wheelrail.dynamics.stability.critical_speed` with its
+  derivative by the implicit-function theorem (below), not by finite differences;
+* :func:`fit_loss` — ``½ Σ r²`` of a residual function ``residual_fn(model[, adjoint])``.
+
+Derivative of the linear critical speed
+---------------------------------------
+At the critical speed V_c the least-damped oscillatory eigenvalue λ of the Jacobian
+``A(V, p)`` at the centred equilibrium has ``Re λ(V_c, p) = 0``. By the implicit-function theorem
+``dV_c/dp = −(∂Re λ/∂p)/(∂Re λ/∂V)``, and the derivative of a simple eigenvalue is
+``∂λ = (uᴴ ∂A v)/(uᴴ v)`` with u, v the left and right eigenvectors (SciPy's ``eig`` at V_c).
+With u, v held fixed, ``Re[uᴴ A(V, p) v / (uᴴ v)]`` is a real function of (V, p) whose gradient
+is exactly (∂Re λ/∂V, ∂Re λ/∂p): one ``jax.grad`` through the Jacobian (``jax.jacfwd`` of the
+vector field) and the Newton solve of the equilibrium spins gives every parameter at once.
+The implementation is explicit (:func:`critical_speed_gradient`), so ``linear_critical_speed``
+is used through :func:`sensitivities`, not inside a user's own ``jax.grad``.
+
+Outputs: :func:`write_sensitivity_table` (CSV), :func:`plot_elasticities` (ranked horizontal
+bars, top 20), and the command ``wheelrail sensitivity CONFIG.toml --out DIR``
+(:func:`cmd_sensitivity`, configuration in :func:`load_sensitivity_config`).
+"""
+
+from __future__ import annotations
+
+from .._util.errors import SolveError
+
+from .._util.errors import InputError
+
+import csv
+import difflib
+import inspect
+import json
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import NamedTuple
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ..dynamics.vehicle import VehicleModel
+
+__all__ = [
+    "AUTO_REVERSE_ABOVE",
+    "RESULTS",
+    "Parameter",
+    "ScalarResult",
+    "SensitivityTable",
+    "add_sensitivity_parser",
+    "cmd_sensitivity",
+    "critical_speed_gradient",
+    "eigenvalue_gradient",
+    "fit_loss",
+    "linear_critical_speed",
+    "load_sensitivity_config",
+    "max_flange_force",
+    "parameter_function",
+    "parameter_names",
+    "parameter_table",
+    "plot_elasticities",
+    "run_sensitivity_config",
+    "sensitivities",
+    "smooth_max",
+    "wavelength",
+    "with_parameters",
+    "write_sensitivity_table",
+    "yaw_amplitude",
+]
+
+#: ``mode="auto"`` uses reverse mode when more parameters than this are asked for.
+AUTO_REVERSE_ABOVE = 4
+
+# units by the leaf's field name, with a few by the full dotted leaf name first
+_UNITS_BY_LEAF = {
+    "wheelsets.wheel_load": "N",
+    "geometry.conicity": "-",
+    "traction.c0": "N/kN",
+    "traction.c1": "N s/(m kN)",
+    "traction.c2": "N s2/(m2 kN)",
+    "flange.f0": "-",
+    "flange.rail_stiffness": "N/m",
+    "flange.onset_width": "m",
+    "flange.v_reg": "m/s",
+}
+_UNITS_BY_FIELD = {
+    "mass": "kg", "yaw_inertia": "kg m2", "spin_inertia": "kg m2", "x": "m",
+    "k_y": "N/m", "c_y": "N s/m", "k_psi": "N m/rad", "c_psi": "N m s/rad",
+    "r0": "m", "b": "m", "flange_clearance": "m", "flange_angle": "rad", "flange_dr": "m",
+    "flange_offset": "m",
+}
+_DIMENSIONLESS_PARENTS = ("creep.",)  # Tkachenko's coefficients and Ψ0
+
+
+def _unit(leaf_name: str) -> str:
+    if leaf_name in _UNITS_BY_LEAF:
+        return _UNITS_BY_LEAF[leaf_name]
+    if leaf_name.startswith(_DIMENSIONLESS_PARENTS) and leaf_name.split(".")[-1] in (
+            "psi0", "ax", "bx", "cx", "dx", "ex", "gx", "ay", "by", "cy", "dy", "ey", "gy"):
+        return "-"
+    return _UNITS_BY_FIELD.get(leaf_name.split(".")[-1], "")
+
+
+# ---------------------------------------------------------------------------------------------
+# Parameters
+# ---------------------------------------------------------------------------------------------
+
+class Parameter(NamedTuple):
+    """One differentiable scalar of a model: dotted ``name``, ``value`` (SI), ``unit`` ('' if
+    not known), its ``leaf`` (dotted leaf name) and flat ``index`` within that leaf."""
+
+    name: str
+    value: float
+    unit: str
+    leaf: str
+    index: int
+
+
+def _key_name(path) -> str:
+    parts = []
+    for k in path:
+        if isinstance(k, jax.tree_util.GetAttrKey):
+            parts.append(("." if parts else "") + k.name)
+        elif isinstance(k, jax.tree_util.DictKey):
+            parts.append(("." if parts else "") + str(k.key))
+        elif isinstance(k, jax.tree_util.SequenceKey):
+            parts.append(f"[{k.idx}]")
+        else:
+            parts.append(("." if parts else "") + str(k).strip(".[]"))
+    return "".join(parts)
+
+
+class _Flat:
+    """Flattening of a model's float leaves to one vector, and back (pure, traceable)."""
+
+    def __init__(self, model: VehicleModel):
+        params, static = eqx.partition(model, eqx.is_inexact_array)
+        with_path, treedef = jax.tree_util.tree_flatten_with_path(params)
+        self.static, self.treedef = static, treedef
+        self.leaf_names = [_key_name(p) for p, _ in with_path]
+        self.shapes = [tuple(np.shape(x)) for _, x in with_path]
+        self.dtypes = [jnp.asarray(x).dtype for _, x in with_path]
+        self.sizes = [int(np.prod(s)) for s in self.shapes]
+        self.offsets = np.concatenate([[0], np.cumsum(self.sizes)]).astype(int)
+        self.values = (np.concatenate([np.asarray(x, dtype=float).ravel() for _, x in with_path])
+                       if with_path else np.zeros(0))
+        params_list = []
+        for leaf, shape, size in zip(self.leaf_names, self.shapes, self.sizes):
+            unit = _unit(leaf)
+            for i in range(size):
+                if shape == ():
+                    name = leaf
+                else:
+                    idx = np.unravel_index(i, shape)
+                    name = f"{leaf}[{','.join(str(int(j)) for j in idx)}]"
+                params_list.append((name, unit, leaf, i))
+        self.params = [Parameter(n, float(self.values[len_i]), u, leaf, i)
+                       for len_i, (n, u, leaf, i) in enumerate(params_list)]
+        self.index = {p.name: k for k, p in enumerate(self.params)}
+        self.by_leaf: dict[str, list[int]] = {}
+        for k, p in enumerate(self.params):
+            self.by_leaf.setdefault(p.leaf, []).append(k)
+
+    def build(self, flat) -> VehicleModel:
+        leaves = [flat[self.offsets[i]:self.offsets[i + 1]].reshape(self.shapes[i])
+                  for i in range(len(self.shapes))]
+        return eqx.combine(jax.tree_util.tree_unflatten(self.treedef, leaves), self.static)
+
+    def select(self, names) -> list[int]:
+        if names is None:
+            return list(range(len(self.params)))
+        if isinstance(names, str):
+            names = [names]
+        out = []
+        for n in names:
+            n = str(n).strip()
+            if n in self.index:
+                out.append(self.index[n])
+            elif n in self.by_leaf:
+                out.extend(self.by_leaf[n])
+            else:
+                close = difflib.get_close_matches(n, list(self.index) + list(self.by_leaf), n=3)
+                hint = f"; did you mean {', '.join(close)}?" if close else ""
+                raise ValueError(f"unknown parameter '{n}'{hint} (wheelrail.jobs.sensitivity."
+                                 f"parameter_table lists the {len(self.params)} parameters)")
+        seen, uniq = set(), []
+        for k in out:
+            if k not in seen:
+                seen.add(k)
+                uniq.append(k)
+        return uniq
+
+
+def parameter_table(model: VehicleModel) -> list[Parameter]:
+    """Every differentiable scalar parameter of ``model`` (see the module docstring)."""
+    return list(_Flat(model).params)
+
+
+def parameter_names(model: VehicleModel) -> list[str]:
+    """The dotted names of :func:`parameter_table`."""
+    return [p.name for p in _Flat(model).params]
+
+
+def with_parameters(model: VehicleModel, values: dict) -> VehicleModel:
+    """A copy of ``model`` with the named scalars (``{"geometry.conicity": 0.2}``) replaced."""
+    flat = _Flat(model)
+    vec = jnp.asarray(flat.values)
+    for name, val in values.items():
+        idx = flat.select([name])
+        vec = vec.at[jnp.asarray(idx)].set(val)
+    return flat.build(vec)
+
+
+# ---------------------------------------------------------------------------------------------
+# Scalar results
+# ---------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class ScalarResult:
+    """A scalar result of a vehicle: ``fn(model, adjoint)`` → scalar (pure, traceable);
+    ``adjoint`` is ``"reverse"`` (for ``jax.grad``) or ``"forward"`` (for ``jax.jacfwd``).
+    ``gradient(model, indices_of, names)`` overrides automatic differentiation (used for the
+    critical speed, by the implicit-function theorem): it returns ``(value, derivatives)``."""
+
+    name: str
+    unit: str
+    fn: Callable
+    description: str = ""
+    gradient: Callable | None = None
+    value_fn: Callable | None = None  # concrete value, when fn cannot be traced
+
+    def __call__(self, model, adjoint: str = "reverse"):
+        if self.value_fn is not None:
+            return self.value_fn(model)
+        return self.fn(model, adjoint)
+
+
+def smooth_max(x, temperature, where=None):
+    r"""``τ·log Σ exp(x/τ)`` over all elements (optionally only where ``where``): a smooth upper
+    bound of ``max x`` that exceeds it by at most ``τ·ln n``."""
+    x = jnp.asarray(x)
+    b = None if where is None else jnp.ravel(jnp.broadcast_to(where, jnp.shape(x))).astype(x.dtype)
+    x = jnp.ravel(x)
+    return temperature * jax.nn.logsumexp(x / temperature, b=b)
+
+
+def _default_init(model, kick):
+    from ..dynamics.initial import lateral_kick
+
+    return lateral_kick(model, kick)
+
+
+def _run(model, speed, t_end, init, kick, fixed_dt, n_save, solver, rtol, atol, max_steps,
+         adjoint):
+    """One straight-track solve of ``model``; returns (ts as NumPy, ys).
+
+    Constant steps in reverse mode store every step (checkpoints = steps): exact and cheaper
+    (no recomputation). With solve's default of 128 checkpoints, diffrax 0.7.2 / equinox
+    0.13.8 returned reverse-mode derivatives of a 2.5 s, 2500-step run that differed from
+    forward mode and finite differences by 3.6e-5 (relative), while 2.0, 3.0 and 4.0 s runs
+    agreed to 1e-8 or better (tests/test_sensitivity.py guards this)."""
+    from ..dynamics.simulation import solve
+
+    if n_save is None:
+        n_save = int(round(t_end / fixed_dt)) + 1 if fixed_dt else 2001
+        n_save = min(n_save, 4001)
+    ts = np.linspace(0.0, t_end, n_save)
+    y0 = model.initial_state(speed, **(init if init is not None else _default_init(model, kick)))
+    if max_steps is None:
+        max_steps = int(math.ceil(t_end / fixed_dt)) + 16 if fixed_dt else 200_000
+    extra = {"checkpoints": max_steps} if (fixed_dt and adjoint == "reverse") else {}
+    raw = solve(model, speed, y0, jnp.asarray(ts), solver=solver, rtol=rtol, atol=atol,
+                max_steps=max_steps, adjoint=adjoint, fixed_dt=fixed_dt, **extra)
+    return ts, raw.ys
+
+
+def _check_run_args(speed, t_end, settle, temperature):
+    for name, val in (("speed", speed), ("t_end", t_end), ("temperature", temperature)):
+        if not (isinstance(val, (int, float)) and math.isfinite(val) and val > 0):
+            raise ValueError(f"{name}: must be a finite number > 0 (got {val!r})")
+    if not (0.0 <= settle < t_end):
+        raise ValueError(f"settle: must lie in [0, t_end) (got {settle:g} with t_end {t_end:g})")
+
+
+def max_flange_force(speed: float = 30.0, t_end: float = 2.0, *, init: dict | None = None,
+                     kick: float = 0.009, temperature: float = 500.0, settle: float = 0.0,
+                     fixed_dt: float | None = 1e-3, n_save: int | None = None,
+                     solver: str = "tsit5", rtol: float = 1e-6, atol: float = 1e-8,
+                     max_steps: int | None = None) -> ScalarResult:
+    """Smooth maximum (log-sum-exp, temperature ``temperature`` N) of every flange normal force
+    N2 of a run at ``speed`` over ``t ≥ settle``. Start: ``init`` (named states) or the paper's
+    start (leading bogie and its wheelsets displaced by ``kick``). ``fixed_dt`` constant steps
+    (None: adaptive)."""
+    _check_run_args(speed, t_end, settle, temperature)
+
+    def fn(model, adjoint="reverse"):
+        ts, ys = _run(model, speed, t_end, init, kick, fixed_dt, n_save, solver, rtol, atol,
+                      max_steps, adjoint)
+        con = model.contact(model.assemble(), speed, ys)
+        mask = (ts >= settle)[:, None, None]
+        return smooth_max(con.N2, temperature, jnp.broadcast_to(mask, con.N2.shape))
+
+    return ScalarResult("max_flange_force", "N", fn,
+                        f"smooth max (log-sum-exp, tau = {temperature:g} N) of N2 over "
+                        f"{settle:g}-{t_end:g} s at {speed:g} m/s")
+
+
+def yaw_amplitude(speed: float = 30.0, t_end: float = 2.0, *, settle: float | None = None,
+                  init: dict | None = None, kick: float = 0.009, temperature: float = 1e-5,
+                  wheelsets=None, fixed_dt: float | None = 1e-3, n_save: int | None = None,
+                  solver: str = "tsit5", rtol: float = 1e-6, atol: float = 1e-8,
+                  max_steps: int | None = None) -> ScalarResult:
+    """Smooth maximum of ``|ψ|`` of the wheelsets (all, or the 0-based ``wheelsets``) over the
+    settled part ``t ≥ settle`` (default: the second half of the run); log-sum-exp over ±ψ
+    with temperature ``temperature`` rad."""
+    settle = 0.5 * t_end if settle is None else settle
+    _check_run_args(speed, t_end, settle, temperature)
+
+    def fn(model, adjoint="reverse"):
+        ts, ys = _run(model, speed, t_end, init, kick, fixed_dt, n_save, solver, rtol, atol,
+                      max_steps, adjoint)
+        _, psi, _, _ = model.wheelset_kinematics(model.assemble(), ys)
+        if wheelsets is not None:
+            psi = psi[:, jnp.asarray(list(wheelsets))]
+        mask = jnp.broadcast_to((ts >= settle)[:, None], psi.shape)
+        both = jnp.concatenate([psi, -psi])
+        return smooth_max(both, temperature, jnp.concatenate([mask, mask]))
+
+    return ScalarResult("yaw_amplitude", "rad", fn,
+                        f"smooth max (tau = {temperature:g} rad) of |psi| over "
+                        f"{settle:g}-{t_end:g} s at {speed:g} m/s")
+
+
+def _crossing_period(ts, s):
+    """Mean period from the upward zero crossings of ``s − mean(s)`` (differentiable in s)."""
+    sm = s - jnp.mean(s)
+    a, b = sm[:-1], sm[1:]
+    up = jax.lax.stop_gradient((a < 0) & (b >= 0))
+    denom = jnp.where(up, b - a, 1.0)
+    tc = ts[:-1] - a * (ts[1:] - ts[:-1]) / denom
+    n = jnp.sum(up)
+    first = jnp.argmax(up)
+    last = up.size - 1 - jnp.argmax(up[::-1])
+    return jnp.where(n >= 2, (tc[last] - tc[first]) / jnp.maximum(n - 1, 1), jnp.nan)
+
+
+def wavelength(speed: float = 30.0, t_end: float = 4.0, *, settle: float | None = None,
+               method: str = "crossings", signal: str = "ws1.y", init: dict | None = None,
+               kick: float = 0.009, fixed_dt: float | None = 1e-3, n_save: int | None = None,
+               solver: str = "tsit5", rtol: float = 1e-6, atol: float = 1e-8,
+               max_steps: int | None = None) -> ScalarResult:
+    """Hunting wavelength ``V × period`` [m] (see the module docstring for the two methods:
+    ``"crossings"`` of ``signal`` in a run over ``t ≥ settle``, default the second half;
+    ``"linear"``: 2πV / Im λ of the least-damped oscillatory eigenvalue at ``speed``)."""
+    if method not in ("crossings", "linear"):
+        raise ValueError(f"method: '{method}' is not one of crossings, linear")
+    if method == "linear":
+        def fn(model, adjoint="reverse"):
+            raise TypeError("wavelength(method='linear') is differentiated by "
+                            "eigenvalue_gradient; use it through sensitivities()")
+
+        def grad(model, idx, flat):
+            lam, dlam_dp, _ = eigenvalue_gradient(model, speed, idx, flat)
+            wl = 2 * np.pi * speed / abs(lam.imag)
+            return wl, -wl / abs(lam.imag) * np.sign(lam.imag) * dlam_dp.imag
+
+        return ScalarResult("wavelength", "m", fn, f"2 pi V / Im lambda at {speed:g} m/s "
+                            "(linearised motion)", gradient=grad,
+                            value_fn=lambda m: 2 * np.pi * speed / abs(_least_damped(m, speed)[0].imag))
+    settle = 0.5 * t_end if settle is None else settle
+    _check_run_args(speed, t_end, settle, 1.0)
+
+    def fn(model, adjoint="reverse"):
+        names = model.state_names()
+        if signal not in names:
+            raise ValueError(f"signal: unknown state '{signal}'")
+        ts, ys = _run(model, speed, t_end, init, kick, fixed_dt, n_save, solver, rtol, atol,
+                      max_steps, adjoint)
+        sel = ts >= settle
+        return speed * _crossing_period(jnp.asarray(ts[sel]), ys[sel, names.index(signal)])
+
+    return ScalarResult("wavelength", "m", fn, f"V x period from the zero crossings of {signal} "
+                        f"over {settle:g}-{t_end:g} s at {speed:g} m/s")
+
+
+def fit_loss(residual_fn: Callable, name: str = "fit_loss") -> ScalarResult:
+    """``½ Σ r²`` of ``residual_fn(model)`` or ``residual_fn(model, adjoint)`` (a vector)."""
+    takes_adjoint = _takes_adjoint(residual_fn)
+
+    def fn(model, adjoint="reverse"):
+        r = residual_fn(model, adjoint) if takes_adjoint else residual_fn(model)
+        r = jnp.ravel(jnp.asarray(r))
+        return 0.5 * jnp.sum(r * r)
+
+    return ScalarResult(name, "", fn, "1/2 sum of squared residuals")
+
+
+def _takes_adjoint(fn) -> bool:
+    try:
+        params = inspect.signature(fn).parameters
+    except (TypeError, ValueError):
+        return False
+    return "adjoint" in params or len(params) >= 2
+
+
+# ------------------------------------------------------------------ eigenvalues and Vc (IFT)
+
+def _least_damped(model, speed):
+    """Least-damped oscillatory eigenvalue (Im > 0) at ``speed`` with its left and right
+    eigenvectors (SciPy), the eigenvalue :func:`wheelrail.dynamics.stability.critical_speed` tracks."""
+    import scipy.linalg
+
+    from ..dynamics.stability import jacobian
+
+    a = np.asarray(jacobian(model, jnp.asarray(speed, dtype=float)))
+    lam, vl, vr = scipy.linalg.eig(a, left=True, right=True)
+    osc = np.nonzero(lam.imag > 1e-6)[0]
+    pick = osc if osc.size else np.arange(lam.size)
+    i = pick[int(np.argmax(lam[pick].real))]
+    return lam[i], vl[:, i], vr[:, i]
+
+
+def _projection(model, speed, uc, v_re, v_im, y_eq):
+    """Real and imaginary part of ``uᴴ A(V, p) v`` (``uc = conj(u)/(uᴴ v)``).
+
+    ``A v`` is one ``jax.jvp`` of the vector field at the centred equilibrium (the full
+    Jacobian is never formed under differentiation). The equilibrium spins enter through one
+    Newton step from the converged ``y_eq`` with the spin Jacobian held constant, which has
+    the exact first derivative ``dω = −(∂g/∂ω)⁻¹ ∂g`` (implicit-function theorem)."""
+    from ..dynamics.vehicle import vector_field
+
+    args = model.run_args(speed)
+    nq = model.n_q
+
+    def spin_rate(omega):
+        return vector_field(0.0, y_eq.at[2 * nq:].set(omega), args)[2 * nq:]
+
+    om0 = y_eq[2 * nq:]
+    jac = jax.lax.stop_gradient(jax.jacfwd(spin_rate)(om0))
+    omega = om0 - jnp.linalg.solve(jac, spin_rate(om0))
+    y = y_eq.at[2 * nq:].set(omega)
+    f = lambda yy: vector_field(0.0, yy, args)
+    _, av_re = jax.jvp(f, (y,), (v_re,))
+    _, av_im = jax.jvp(f, (y,), (v_im,))
+    val = uc @ (av_re + 1j * av_im)
+    return jnp.stack([jnp.real(val), jnp.imag(val)])
+
+
+@eqx.filter_jit
+def _projection_gradient(model, speed, uc, v_re, v_im, y_eq):
+    """d/d(model, V) of :func:`_projection` (two reverse passes); compiled once per vehicle
+    structure (u, v and the equilibrium are arguments, not constants)."""
+    params, static = eqx.partition(model, eqx.is_inexact_array)
+
+    def proj(p, v):
+        return _projection(eqx.combine(p, static), v, uc, v_re, v_im, y_eq)
+
+    return jax.jacrev(proj, argnums=(0, 1))(params, speed)
+
+
+def eigenvalue_gradient(model, speed, idx=None, flat: _Flat | None = None):
+    """Least-damped oscillatory eigenvalue λ at ``speed`` and its derivatives with respect to
+    the parameters (``idx`` into :func:`parameter_table`; default all) and to V, from
+    ``∂λ = uᴴ ∂A v / (uᴴ v)`` (one reverse pass). Returns ``(λ, dλ/dp, dλ/dV)`` (complex)."""
+    from ..dynamics.stability import equilibrium
+
+    flat = flat or _Flat(model)
+    idx = list(range(len(flat.params))) if idx is None else list(idx)
+    speed = jnp.asarray(speed, dtype=float)
+    lam, u, v = _least_damped(model, speed)
+    y_eq = eqx.filter_jit(equilibrium)(model, speed)
+    uc = jnp.asarray(np.conj(u) / np.vdot(u, v))
+    d_params, d_v = _projection_gradient(model, speed, uc, jnp.asarray(v.real),
+                                         jnp.asarray(v.imag), y_eq)
+    leaves = jax.tree_util.tree_leaves(d_params)  # the order of parameter_table
+    if leaves:
+        jac_p = np.concatenate([np.asarray(x).reshape(2, -1) for x in leaves], axis=1)
+    else:
+        jac_p = np.zeros((2, 0))
+    assert jac_p.shape[1] == len(flat.params)
+    jac_p = jac_p[:, idx]
+    d_v = np.asarray(d_v)
+    return lam, jac_p[0] + 1j * jac_p[1], complex(d_v[0] + 1j * d_v[1])
+
+
+def critical_speed_gradient(model, idx=None, flat: _Flat | None = None, *, v_min: float = 1.0,
+                            v_max: float = 150.0, tol: float = 1e-10):
+    """Linear critical speed (bisection to the relative width ``tol``) and ``dV_c/dp`` by the
+    implicit-function theorem on ``Re λ(V, p) = 0``. Returns ``(V_c, dV_c/dp, info)``; raises
+    ``ValueError`` when no critical speed lies in [v_min, v_max]."""
+    from ..dynamics.stability import critical_speed
+
+    cs = critical_speed(model, v_min=v_min, v_max=v_max, tol=tol)
+    if not cs.found:
+        raise ValueError(f"linear critical speed: {cs.message}")
+    lam, dlam_dp, dlam_dv = eigenvalue_gradient(model, cs.speed, idx, flat)
+    if not dlam_dv.real > 0:
+        raise ValueError("linear critical speed: Re λ does not increase with speed at the "
+                         f"crossing (∂Re λ/∂V = {dlam_dv.real:.3g}); the implicit-function "
+                         "derivative is not defined")
+    grad = -dlam_dp.real / dlam_dv.real
+    info = {"eigenvalue": lam, "dRe_lambda_dV": dlam_dv.real, "frequency_hz": cs.frequency,
+            "bracket": cs.bracket}
+    return cs.speed, grad, info
+
+
+def linear_critical_speed(v_min: float = 1.0, v_max: float = 150.0,
+                          tol: float = 1e-10) -> ScalarResult:
+    """The linear critical speed [m/s] (:func:`wheelrail.dynamics.stability.critical_speed`, bisection to
+    the relative width ``tol``) with its derivative by the implicit-function theorem."""
+    def grad(model, idx, flat):
+        vc, g, _ = critical_speed_gradient(model, idx, flat, v_min=v_min, v_max=v_max, tol=tol)
+        return vc, g
+
+    def value(model):
+        from ..dynamics.stability import critical_speed
+
+        cs = critical_speed(model, v_min=v_min, v_max=v_max, tol=tol)
+        return cs.speed
+
+    def fn(model, adjoint="reverse"):
+        raise TypeError("linear_critical_speed is differentiated by the implicit-function "
+                        "theorem; use it through sensitivities()")
+
+    return ScalarResult("linear_critical_speed", "m/s", fn,
+                        "linear critical speed (eigenvalues at the centred equilibrium), "
+                        "derivative by the implicit-function theorem", gradient=grad,
+                        value_fn=value)
+
+
+#: Results known by name to the configuration file / command line (factories).
+RESULTS = {
+    "max_flange_force": max_flange_force,
+    "yaw_amplitude": yaw_amplitude,
+    "wavelength": wavelength,
+    "linear_critical_speed": linear_critical_speed,
+}
+
+
+# ---------------------------------------------------------------------------------------------
+# Sensitivities
+# ---------------------------------------------------------------------------------------------
+
+@dataclass
+class SensitivityTable:
+    """Result of :func:`sensitivities`: rows ranked by ``|elasticity|``.
+
+    ``rows``: dicts with ``rank, name, value, unit, derivative, elasticity``; ``result`` name
+    and ``result_unit``; ``value`` of the result; ``mode`` used (``reverse``, ``forward`` or
+    ``ift``); ``wall_s`` the time of the value and derivative pass (compilation included)."""
+
+    result: str
+    result_unit: str
+    value: float
+    mode: str
+    rows: list = field(default_factory=list)
+    wall_s: float = float("nan")
+    description: str = ""
+
+    @property
+    def names(self):
+        return [r["name"] for r in self.rows]
+
+    def derivative(self, name) -> float:
+        return next(r["derivative"] for r in self.rows if r["name"] == name)
+
+    def elasticity(self, name) -> float:
+        return next(r["elasticity"] for r in self.rows if r["name"] == name)
+
+    def as_dict(self) -> dict:
+        return {"result": self.result, "unit": self.result_unit, "value": self.value,
+                "mode": self.mode, "wall_s": self.wall_s, "description": self.description,
+                "parameters": self.rows}
+
+    def format(self, top: int | None = 20) -> str:
+        lines = [(f"{self.result} = {self.value:.6g} {self.result_unit} ({self.mode} mode, "
+                  f"{len(self.rows)} parameters)"),
+                 (f"{'rank':>4s}  {'parameter':28s}{'value':>13s} {'unit':12s}"
+                  f"{'d/dp':>13s}{'elasticity':>12s}")]
+        for r in self.rows[: top or len(self.rows)]:
+            lines.append(f"{r['rank']:4d}  {r['name']:28s}{r['value']:13.5g} {r['unit']:12s}"
+                         f"{r['derivative']:13.5g}{r['elasticity']:12.4g}")
+        return "\n".join(lines)
+
+
+def parameter_function(model: VehicleModel, result, names=None, adjoint: str = "reverse"):
+    """``(f, p0, parameters)``: the result as a pure function ``f(p)`` of the selected
+    parameters' vector (value ``p0``), for checks by finite differences or custom drivers."""
+    res = _as_result(result)
+    flat = _Flat(model)
+    idx = flat.select(names)
+    base = jnp.asarray(flat.values)
+    ii = jnp.asarray(np.asarray(idx, dtype=int))
+
+    def f(p):
+        m = flat.build(base.at[ii].set(p))
+        return res(m, adjoint) if res.value_fn is None else res.value_fn(m)
+
+    return f, np.asarray(flat.values)[idx], [flat.params[k] for k in idx]
+
+
+def _as_result(result) -> ScalarResult:
+    if isinstance(result, ScalarResult):
+        return result
+    if isinstance(result, str):
+        if result not in RESULTS:
+            raise ValueError(f"unknown result '{result}' (known: {', '.join(RESULTS)})")
+        return RESULTS[result]()
+    if callable(result):
+        takes = _takes_adjoint(result)
+        name = getattr(result, "__name__", "result")
+        return ScalarResult(name, "", (lambda m, adjoint="reverse": result(m, adjoint)) if takes
+                            else (lambda m, adjoint="reverse": result(m)))
+    raise TypeError(f"result: expected a ScalarResult, a name or a function (got {result!r})")
+
+
+def sensitivities(model: VehicleModel, scalar_fn, names=None, mode: str = "auto") -> SensitivityTable:
+    """``d(scalar)/d(p)`` of ``scalar_fn`` (a :class:`ScalarResult`, a result name of
+    :data:`RESULTS`, or a function ``f(model)`` / ``f(model, adjoint)``) for every parameter of
+    :func:`parameter_table`, or the ``names`` given (dotted names or whole leaves), in one
+    derivative pass; see the module docstring for the modes. Returns a
+    :class:`SensitivityTable` ranked by ``|elasticity|``."""
+    if mode not in ("auto", "forward", "reverse"):
+        raise ValueError(f"mode: '{mode}' is not one of auto, forward, reverse")
+    res = _as_result(scalar_fn)
+    flat = _Flat(model)
+    idx = flat.select(names)
+    t0 = time.perf_counter()
+    if res.gradient is not None:
+        used = "ift" if res.name == "linear_critical_speed" else "eigenvalue"
+        value, grad = res.gradient(model, idx, flat)
+    else:
+        if mode == "auto":
+            mode = "reverse" if len(idx) > AUTO_REVERSE_ABOVE else "forward"
+        used = mode
+        adjoint = "reverse" if mode == "reverse" else "forward"
+        f, p0, _ = parameter_function(model, res, names, adjoint)
+        p0 = jnp.asarray(p0)
+        if mode == "reverse":
+            value, grad = jax.jit(jax.value_and_grad(f))(p0)
+        else:
+            def vf(p):
+                val = f(p)
+                return val, val
+
+            grad, value = jax.jit(jax.jacfwd(vf, has_aux=True))(p0)
+        value, grad = float(value), np.asarray(grad)
+    wall = time.perf_counter() - t0
+    rows = []
+    for k, g in zip(idx, np.asarray(grad, dtype=float)):
+        p = flat.params[k]
+        el = p.value / value * g if value != 0 else float("nan")
+        rows.append({"name": p.name, "value": p.value, "unit": p.unit, "derivative": float(g),
+                     "elasticity": float(el)})
+    order = sorted(range(len(rows)), key=lambda i: -abs(rows[i]["elasticity"])
+                   if math.isfinite(rows[i]["elasticity"]) else 0.0)
+    ranked = []
+    for r, i in enumerate(order, start=1):
+        ranked.append({"rank": r, **rows[i]})
+    return SensitivityTable(res.name, res.unit, float(value), used, ranked, wall, res.description)
+
+
+# ---------------------------------------------------------------------------------------------
+# Outputs
+# ---------------------------------------------------------------------------------------------
+
+CSV_COLUMNS = ("rank", "name", "value", "unit", "derivative", "elasticity")
+
+
+def write_sensitivity_table(path, table: SensitivityTable) -> None:
+    """Write the ranked table as CSV: ``rank,name,value,unit,derivative,elasticity`` (SI;
+    derivative in result-unit per parameter-unit), through a temporary file."""
+    from .._util.files import atomic_write
+
+    def _write(fh):
+        fh.write(f"# {table.result} = {table.value:.10g} {table.result_unit}; {table.mode} mode;"
+                 f" {table.description}\n")
+        w = csv.writer(fh)
+        w.writerow(CSV_COLUMNS)
+        for r in table.rows:
+            w.writerow([r["rank"], r["name"], f"{r['value']:.10g}", r["unit"],
+                        f"{r['derivative']:.10g}", f"{r['elasticity']:.10g}"])
+
+    atomic_write(path, _write)
+
+
+def plot_elasticities(table: SensitivityTable, top: int = 20):
+    """Horizontal bars of the ``top`` largest elasticities ``p/f·df/dp`` (ranked, largest at
+    the top); returns the matplotlib figure."""
+    import matplotlib.pyplot as plt
+
+    from ..plotting import figures as plotting  # noqa: F401  (Agg backend)
+
+    rows = [r for r in table.rows if math.isfinite(r["elasticity"])][:top]
+    fig, ax = plt.subplots(figsize=(8, 0.32 * max(len(rows), 4) + 1.4))
+    names = [r["name"] for r in rows][::-1]
+    vals = [r["elasticity"] for r in rows][::-1]
+    colors = ["tab:red" if v > 0 else "tab:blue" for v in vals]
+    ax.barh(range(len(vals)), vals, color=colors)
+    ax.set_yticks(range(len(vals)))
+    ax.set_yticklabels(names, fontsize=8)
+    ax.axvline(0.0, color="k", lw=0.8)
+    ax.set_xlabel("elasticity  (p / f) df/dp")
+    ax.set_title(f"{table.result} = {table.value:.4g} {table.result_unit}: top {len(rows)} "
+                 f"elasticities ({table.mode} mode)", fontsize=10)
+    ax.grid(True, axis="x", alpha=0.3)
+    fig.tight_layout()
+    return fig
+
+
+# ---------------------------------------------------------------------------------------------
+# Configuration file and command line
+# ---------------------------------------------------------------------------------------------
+
+SENS_KEYS = {"vehicle", "result", "speed", "t_end", "settle", "parameters", "mode", "kick",
+             "init", "fixed_dt", "temperature", "top", "v_min", "v_max", "method"}
+
+
+class SensitivityConfigError(InputError):
+    """A sensitivity configuration that cannot be used (one line naming the key)."""
+
+
+def load_sensitivity_config(path) -> dict:
+    """Read ``[sensitivity]`` of a TOML file::
+
+        [sensitivity]
+        vehicle = "loco_2te116_worn"     # bundled name or path (relative to this file)
+        result = "max_flange_force"      # max_flange_force | yaw_amplitude | wavelength |
+                                         # linear_critical_speed
+        speed = "30 m/s"
+        t_end = "2 s"
+        settle = "0 s"                   # optional (yaw_amplitude, wavelength: half the run)
+        parameters = ["geometry.conicity", "primary.k_y"]   # optional: default all
+        mode = "auto"                    # auto | forward | reverse
+        kick = "9 mm"                    # optional start: leading bogie + wheelsets displaced
+        fixed_dt = "1 ms"                # optional constant step (0: adaptive)
+        temperature = 500.0              # optional smooth-max temperature (result's unit)
+        top = 20                         # rows in the figure
+
+    Returns a dict with the model, the :class:`ScalarResult`, names, mode and top."""
+
+    from ..io.bundled import bundled_vehicle_path
+    from ..io.toml import read_section
+    from .._util.units import UnitError, parse_quantity
+    from ..io.vehicle_file import VehicleFileError, load_vehicle
+
+    path = Path(path)
+    sec = read_section(path, "sensitivity", SENS_KEYS, SensitivityConfigError)
+    where = f"{path}: [sensitivity]"
+
+    def qty(key, dim, default):
+        if key not in sec:
+            return default
+        try:
+            val = parse_quantity(sec[key], dim)
+        except UnitError as err:
+            raise SensitivityConfigError(f"{where} {key}: {err}") from None
+        if not math.isfinite(val):
+            raise SensitivityConfigError(f"{where} {key}: must be finite")
+        return val
+
+    vname = sec.get("vehicle", "loco_2te116_worn")
+    if not isinstance(vname, str):
+        raise SensitivityConfigError(f"{where} vehicle: expected a name or a path")
+    vref = str(path.parent / vname) if vname.endswith(".toml") and not Path(vname).is_absolute() \
+        else vname
+    try:
+        model = load_vehicle(bundled_vehicle_path(vref))
+    except FileNotFoundError as err:
+        raise SensitivityConfigError(f"{where} vehicle: {err}") from None
+    except VehicleFileError as err:
+        raise SensitivityConfigError(f"{where} vehicle: {err}") from None
+    result = sec.get("result", "max_flange_force")
+    if result not in RESULTS:
+        raise SensitivityConfigError(f"{where} result: unknown result '{result}' (known: "
+                                     f"{', '.join(RESULTS)})")
+    mode = sec.get("mode", "auto")
+    if mode not in ("auto", "forward", "reverse"):
+        raise SensitivityConfigError(f"{where} mode: '{mode}' is not one of auto, forward, reverse")
+    speed = qty("speed", "speed", 30.0)
+    t_end = qty("t_end", "time", 2.0)
+    if speed <= 0:
+        raise SensitivityConfigError(f"{where} speed: must be > 0 (got {speed:g} m/s)")
+    if t_end <= 0:
+        raise SensitivityConfigError(f"{where} t_end: must be > 0 (got {t_end:g} s)")
+    kick = qty("kick", "length", 0.009)
+    fixed_dt = qty("fixed_dt", "time", 1e-3)
+    if fixed_dt < 0 or fixed_dt >= t_end:
+        raise SensitivityConfigError(f"{where} fixed_dt: must lie in [0, t_end) (0: adaptive)")
+    fixed_dt = fixed_dt or None
+    init = sec.get("init")
+    if init is not None:
+        if not isinstance(init, dict):
+            raise SensitivityConfigError(f"{where} init: expected a table of state = value (SI)")
+        names = model.state_names()
+        for k, v in init.items():
+            if k not in names:
+                raise SensitivityConfigError(f"{where} init: unknown state '{k}'")
+            if not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(v):
+                raise SensitivityConfigError(f"{where} init {k}: must be a finite number (SI)")
+        init = {k: float(v) for k, v in init.items()}
+    settle = sec.get("settle")
+    if settle is not None:
+        settle = qty("settle", "time", None)
+        if not 0 <= settle < t_end:
+            raise SensitivityConfigError(f"{where} settle: must lie in [0, t_end)")
+    top = sec.get("top", 20)
+    if not isinstance(top, int) or isinstance(top, bool) or top < 1:
+        raise SensitivityConfigError(f"{where} top: must be an integer >= 1")
+    params = sec.get("parameters")
+    if params is not None:
+        if not isinstance(params, list) or not params or not all(isinstance(p, str) for p in params):
+            raise SensitivityConfigError(f"{where} parameters: expected a non-empty list of names")
+        try:
+            _Flat(model).select(params)
+        except ValueError as err:
+            raise SensitivityConfigError(f"{where} parameters: {err}") from None
+    kw = {}
+    if result == "linear_critical_speed":
+        kw = {"v_min": qty("v_min", "speed", 1.0), "v_max": qty("v_max", "speed", 150.0)}
+        if not 0 < kw["v_min"] < kw["v_max"]:
+            raise SensitivityConfigError(f"{where} v_min, v_max: need 0 < v_min < v_max")
+    elif result == "wavelength" and sec.get("method", "crossings") == "linear":
+        kw = {"speed": speed, "method": "linear"}
+    else:
+        if "method" in sec and result != "wavelength":
+            raise SensitivityConfigError(f"{where} method: only for result = \"wavelength\"")
+        kw = {"speed": speed, "t_end": t_end, "init": init, "kick": kick, "fixed_dt": fixed_dt}
+        if settle is not None:
+            kw["settle"] = settle
+        if "temperature" in sec:
+            if result == "wavelength":
+                raise SensitivityConfigError(f"{where} temperature: not used by wavelength")
+            temp = sec["temperature"]
+            if not isinstance(temp, (int, float)) or isinstance(temp, bool) or not temp > 0:
+                raise SensitivityConfigError(f"{where} temperature: must be a number > 0")
+            kw["temperature"] = float(temp)
+    try:
+        res = RESULTS[result](**kw)
+    except ValueError as err:
+        raise SensitivityConfigError(f"{where} {err}") from None
+    return {"model": model, "result": res, "names": params, "mode": mode, "top": top,
+            "vehicle": vname, "settings": {k: v for k, v in kw.items() if k != "init"}}
+
+
+def run_sensitivity_config(cfg: dict, out_dir) -> tuple[SensitivityTable, dict]:
+    """Compute the table of a loaded configuration and write ``sensitivity.csv``,
+    ``sensitivity.json`` and ``elasticities.png`` into ``out_dir`` (nothing half-written)."""
+    from ..plotting.figures import save
+    from .._util.files import atomic_write, json_safe
+
+    table = sensitivities(cfg["model"], cfg["result"], cfg["names"], cfg["mode"])
+    if not math.isfinite(table.value):
+        raise SolveError(f"{table.result}: the result is not finite (a failed solve, or no "
+                           "hunting cycle to measure); nothing written")
+    out = Path(out_dir)
+    fig = plot_elasticities(table, cfg["top"])
+    paths = {"csv": out / "sensitivity.csv", "json": out / "sensitivity.json",
+             "figure": out / "elasticities.png"}
+    out.mkdir(parents=True, exist_ok=True)
+    write_sensitivity_table(paths["csv"], table)
+    summary = {"vehicle": cfg["vehicle"], "settings": cfg["settings"], **table.as_dict()}
+    atomic_write(paths["json"],
+                 lambda fh: json.dump(json_safe(summary), fh, indent=2, allow_nan=False))
+    save(fig, paths["figure"])
+    return table, {k: str(v) for k, v in paths.items()}
