@@ -33,19 +33,19 @@ import jax.numpy as jnp
 import numpy as np
 
 import wheelrail as wr
-from wheelrail.jobs import sensitivity as S
+from wheelrail.analysis import sensitivity as S
 
-#: 30 parameters across every group of the model.
+#: 30 parameters across every group of the model (vehicle-file keys).
 PARAMETERS = [
-    "geometry.r0", "geometry.b", "geometry.conicity", "geometry.flange_clearance",
+    "geometry.r0", "geometry.half_contact_base", "geometry.conicity", "geometry.flange_clearance",
     "geometry.flange_angle", "geometry.flange_dr", "geometry.flange_offset",
     "flange.f0", "flange.rail_stiffness",
     "creep.psi0", "creep.cx", "creep.cy", "creep.ex", "creep.ey",
-    "wheelsets.mass[0]", "wheelsets.mass[1]", "wheelsets.mass[2]", "wheelsets.yaw_inertia[0]",
+    "wheelset.mass[0]", "wheelset.mass[1]", "wheelset.mass[2]", "wheelset.yaw_inertia[0]",
     "primary.k_y[0]", "primary.k_y[1]", "primary.k_y[2]",
     "primary.k_psi[0]", "primary.k_psi[1]", "primary.k_psi[2]",
     "primary.c_y[0]", "primary.c_psi[0]", "secondary.k_y[0]", "secondary.c_y[0]",
-    "bogies.mass[0]", "carbody.mass[0]",
+    "bogie.mass[0]", "carbody.mass",
 ]
 
 

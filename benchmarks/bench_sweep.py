@@ -1,6 +1,6 @@
-"""Sweep benchmark: throughput of :func:`wheelrail.jobs.sweep.run_sweep` (vehicle-seconds simulated
-per wall-clock second) for the worn-flange 2TE116 locomotive, 10 s per run from the paper's
-start, at batch sizes of 1, 16, 64 and 256 speeds between 10 and 40 m/s, against
+"""Sweep benchmark: throughput of :func:`wheelrail.analysis.sweep.run_sweep` (vehicle-seconds
+simulated per wall-clock second) for the worn-flange 2TE116 locomotive, 10 s per run from the
+paper's start, at batch sizes of 1, 16, 64 and 256 speeds between 10 and 40 m/s, against
 
 The sweep is timed twice: with run_sweep's defaults (one chunk per core, run by threads at
 once, points sorted by speed) and as one vmapped chunk on one thread (the vmap gain alone).
@@ -35,7 +35,7 @@ from scipy.integrate import solve_ivp
 
 import wheelrail as wr
 from wheelrail.dynamics.simulation import _scaled_field, _state_scale, solve
-from wheelrail.jobs.sweep import DEFAULT_SAVE_HZ, run_sweep
+from wheelrail.analysis.sweep import DEFAULT_SAVE_HZ, run_sweep
 
 RTOL, ATOL = 1e-6, 1e-8  # as bench_core.py
 KICK = {"bogie1.y": 0.008, "ws1.y": 0.008, "ws2.y": 0.008, "ws3.y": 0.008}

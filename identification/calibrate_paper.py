@@ -23,7 +23,7 @@ import equinox as eqx
 import jax.numpy as jnp
 
 import wheelrail as wr
-from wheelrail.jobs.paper import PAPER_VALUES, paper_metrics
+from wheelrail.analysis.paper_metrics import PAPER_VALUES, paper_metrics
 from wheelrail.dynamics.initial import lateral_kick
 
 

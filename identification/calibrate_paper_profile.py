@@ -31,8 +31,9 @@ procedure (``wheelrail paper``: 8 mm kick of the leading bogie and its wheelsets
 over t >= 12 s), score = the sum of the three relative errors, and the criteria. A candidate is
 ACCEPTABLE only if
 
-1. (c1) period, wavelength and max yaw are within ``wheelrail.jobs.paper.TOLERANCES`` (10 %, 10 %,
-   30 %; preferably 3 %, 3 %, 10 %),
+1. (c1) period, wavelength and max yaw are within
+   ``wheelrail.analysis.paper_metrics.TOLERANCES`` (10 %, 10 %, 30 %; preferably 3 %, 3 %,
+   10 %),
 2. (c2) the linear critical speed is >= 20 m/s (hunting at walking pace is not plausible),
 3. (c3) ``amplitude_sweep(m, [20, 30], t_end=30)`` (kick = flange clearance + 1 mm) gives
    persistent == [False, True], as for the conical vehicle (run only where c1 and c2 hold);
@@ -70,11 +71,12 @@ import numpy as np
 import wheelrail as wr
 from wheelrail.profiles.conicity import conicity_table
 from wheelrail.io.bundled import bundled_vehicle_path
-from wheelrail.jobs.critical_speed import amplitude_sweep
-from wheelrail.jobs.paper import PAPER_VALUES, TOLERANCES, paper_metrics
+from wheelrail.analysis.critical_speed import amplitude_sweep
+from wheelrail.analysis.paper_metrics import PAPER_VALUES, TOLERANCES, paper_metrics
 from wheelrail.dynamics.initial import lateral_kick
 from wheelrail.profiles.tables import contact_tables
-from wheelrail.profiles.profile import cant, load_profile, worn_wheel_z
+from wheelrail.io.profile_files import load_profile
+from wheelrail.profiles.profile import cant, worn_wheel_z
 from wheelrail.io.vehicle_file import vehicle_from_dict
 
 VEHICLE = "loco_2te116_worn_profile"
@@ -115,9 +117,9 @@ def pair(doc):
 
 
 def length(doc_value) -> float:
-    from wheelrail._util.units import parse_quantity
+    from wheelrail.io.fields import quantity
 
-    return parse_quantity(doc_value, "length")
+    return quantity(doc_value, "length", "length")
 
 
 def equivalent_conicity(doc, wheel, rail, thinning, depth, centre, width,

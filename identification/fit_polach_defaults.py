@@ -24,7 +24,8 @@ import numpy as np
 
 import wheelrail  # noqa: F401
 from wheelrail.io.curves import load_adhesion_curve
-from wheelrail.jobs.fit import load_fit_config, run_fit_config, update_toml_values
+from wheelrail.io.fit_config import load_fit_config, update_toml_values
+from wheelrail.jobs.fit import run_fit_config
 from wheelrail.analysis.identification import TKACHENKO_KEYS
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))

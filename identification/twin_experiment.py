@@ -25,7 +25,9 @@ import numpy as np
 
 import wheelrail  # noqa: F401
 from wheelrail.analysis import identification as idf
-from wheelrail.jobs.fit import load_fit_config, residual_function, run_fit_config
+from wheelrail.analysis.fit_residuals import residual_function
+from wheelrail.io.fit_config import load_fit_config
+from wheelrail.jobs.fit import run_fit_config
 from wheelrail.io import json_safe
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -91,7 +93,7 @@ def main(argv=None) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     rep = run_fit_config(cfg, out / "twin_fitted.toml", plot=out / "twin_fit.png")
-    fn = residual_function(cfg)
+    fn = residual_function(cfg["model"], cfg["quasi_static"], cfg["dynamic"])
     r_true = np.asarray(fn({k: np.asarray(v) for k, v in truth.items()}))
     summary = {
         "fit": {k: rep[k] for k in ("method", "converged", "message", "iterations", "wall_s", "loss", "stages")},

@@ -85,7 +85,8 @@ BAD_FILES = {
 
 # ---------------------------------------------------------------------------------------- help
 
-@pytest.mark.parametrize("command", [None, "simulate", "stability", "paper"])
+@pytest.mark.parametrize("command", [None, "simulate", "stability", "paper", "fit", "turnout",
+                                     "critical-speed"])
 def test_help(tmp_path, command):
     args = ["--help"] if command is None else [command, "--help"]
     proc = run_cli(tmp_path, *args)

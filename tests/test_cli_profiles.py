@@ -69,7 +69,7 @@ def test_amplitude_without_oscillation_is_nan_with_a_note(capsys):
 
 
 @pytest.mark.parametrize("argv, fragment", [
-    (["conicity", "--delta-r", "no_such_file.csv"], "no_such_file.csv: cannot open"),
+    (["conicity", "--delta-r", "no_such_file.csv"], "no_such_file.csv: cannot read"),
     (["conicity"], "give --delta-r"),
     (["profiles", "no_such_wheel", "r65"], "no_such_wheel"),
 ])

@@ -2,6 +2,7 @@
 reference cases E1-E4 (with the Annex F tolerances and envelopes)."""
 
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -10,13 +11,11 @@ from scipy.special import ellipk
 
 import wheelrail  # noqa: F401  (turns on x64)
 from wheelrail.profiles import conicity as con
+from wheelrail.io.delta_r import ConicityInputError, format_csv, read_delta_r_csv
 from wheelrail.profiles.conicity import (
-    ConicityInputError,
     conicity_table,
     equivalent_conicity_annex_b,
     equivalent_conicity_annex_c,
-    format_csv,
-    read_delta_r_csv,
 )
 
 R0 = 0.46  # wheel diameter 920 mm (Annex E)
@@ -267,15 +266,17 @@ GOOD = ["-2.0,-0.1", "-1.0,-0.05", "0.0,0.0", "1.0,0.05", "2.0,0.1"]
 
 @pytest.mark.parametrize(
     "text, line, fragment",
-    [
+    [  # the shared CSV layout and messages of wheelrail.io.fields.read_csv_table
         ("y_mm,dr\n" + "\n".join(GOOD), 1, "missing column 'delta_r_mm'"),
-        ("", 1, "missing header"),
-        ("-2.0,-0.1\n" + "\n".join(GOOD), 1, "missing column 'y_mm'"),
-        ("y_mm,delta_r_mm\n" + "\n".join(GOOD[:2] + ["0.0,abc"] + GOOD[3:]), 4, "non-numeric"),
+        ("", None, "empty file: no header row"),
+        ("-2.0,-0.1\n" + "\n".join(GOOD), 1, "missing header row"),
+        ("y_mm,delta_r_mm\n" + "\n".join(GOOD[:2] + ["0.0,abc"] + GOOD[3:]), 4,
+         "column 'delta_r_mm': 'abc' is not a plain number"),
         ("y_mm,delta_r_mm\n" + "\n".join(GOOD[:3] + ["1.0,nan"] + GOOD[4:]), 5, "NaN"),
-        ("y_mm,delta_r_mm\n" + "\n".join(GOOD[:3] + ["NaN,0.05"] + GOOD[4:]), 5, "NaN"),
+        ("y_mm,delta_r_mm\n" + "\n".join(GOOD[:3] + ["NaN,0.05"] + GOOD[4:]), 5,
+         "column 'y_mm': NaN"),
         ("y_mm,delta_r_mm\n" + "\n".join(GOOD[:3] + ["1.0,inf"] + GOOD[4:]), 5, "infinite"),
-        ("y_mm,delta_r_mm\n" + "\n".join(GOOD[:3] + ["1.0"] + GOOD[4:]), 5, "missing value"),
+        ("y_mm,delta_r_mm\n" + "\n".join(GOOD[:3] + ["1.0"] + GOOD[4:]), 5, "1 field(s)"),
         ("y_mm,delta_r_mm\n" + "\n".join([GOOD[1], GOOD[0]] + GOOD[2:]), 3, "not increasing"),
         ("y_mm,delta_r_mm\n" + "\n".join(GOOD[:3] + [GOOD[2]] + GOOD[3:]), 5, "duplicated"),
         ("y_mm,delta_r_mm\n" + "\n".join(GOOD[:4]), 5, "at least 5"),
@@ -288,7 +289,9 @@ def test_read_delta_r_csv_errors(tmp_path, text, line, fragment):
         read_delta_r_csv(p)
     msg = str(info.value)
     assert "\n" not in msg
-    assert str(p) in msg and f"line {line}:" in msg and fragment in msg, msg
+    assert msg.startswith(f"{p}: ") and fragment in msg, msg
+    if line is not None:
+        assert re.search(rf"\bline {line}\b", msg), msg
     assert isinstance(info.value, ValueError)
 
 

@@ -20,13 +20,8 @@ import pytest
 import wheelrail as wr
 from wheelrail.analysis import identification as idf
 from wheelrail.io.curves import TimeHistory, load_adhesion_curve, load_time_history
-from wheelrail.jobs.fit import (
-    FitConfigError,
-    load_fit_config,
-    residual_function,
-    run_fit_config,
-    update_toml_values,
-)
+from wheelrail.io.fit_config import FitConfigError, load_fit_config, update_toml_values
+from wheelrail.jobs.fit import run_fit_config
 
 ROOT = Path(__file__).resolve().parents[1]
 REF = ROOT / "src" / "wheelrail" / "data" / "reference_curves"
@@ -280,6 +275,20 @@ def test_bad_fit_config_one_line(tmp_path, body, frag):
     with pytest.raises(FitConfigError) as info:
         load_fit_config(p)
     assert frag in str(info.value) and "\n" not in str(info.value)
+
+
+def test_fit_config_takes_vehicle_file_keys(tmp_path):
+    """Parameters may be named by their vehicle-file keys, as in sweeps and sensitivities."""
+    (tmp_path / "c.csv").write_text("direction,creepage,adhesion\nx,0,0\nx,0.01,0.3\n")
+    p = tmp_path / "fit.toml"
+    p.write_text('[fit]\nfree = ["creep.cx", "cy"]\nstages = [["creep.cx"]]\n'
+                 '[start]\ncreep.cx = 0.003\n[quasi_static]\ncurves = ["c.csv"]\n')
+    cfg = load_fit_config(p)
+    assert cfg["space"].free == ("cx", "cy") and cfg["stages"] == [("cx",)]
+    assert cfg["start"]["cx"] == 0.003
+    p.write_text('[fit]\nfree = ["creep.cz"]\n[quasi_static]\ncurves = ["c.csv"]\n')
+    with pytest.raises(FitConfigError, match=r"\[fit\] free: unknown parameter 'creep.cz'; did you mean"):
+        load_fit_config(p)
 
 
 def test_polach_law_selectable_in_vehicle_file():

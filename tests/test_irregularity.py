@@ -12,6 +12,11 @@ import numpy as np
 import pytest
 
 import wheelrail  # noqa: F401  (turns on x64)
+from wheelrail.io.irregularity_file import (
+    load_irregularity,
+    read_irregularity_csv,
+    write_irregularity,
+)
 from wheelrail.track.irregularity import (
     DEFAULT_TAPER,
     ERRI_ALIGNMENT,
@@ -22,11 +27,8 @@ from wheelrail.track.irregularity import (
     estimate_psd,
     generate_irregularity,
     generate_samples,
-    load_irregularity,
-    read_irregularity_csv,
     spectrum_psd,
     spectrum_variance,
-    write_irregularity,
 )
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "src" / "wheelrail" / "data" / "track" / "alignment_example.csv"

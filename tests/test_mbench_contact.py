@@ -23,7 +23,7 @@ import numpy as np
 import pytest
 
 from wheelrail.profiles.tables import contact_tables
-from wheelrail.profiles.profile import load_profile
+from wheelrail.io.profile_files import load_profile
 
 PROFILES = Path(__file__).resolve().parents[1] / "src" / "wheelrail" / "data" / "validation" / "profiles"
 

@@ -8,7 +8,8 @@ import pytest
 
 import wheelrail as wr
 from wheelrail import cli
-from wheelrail.jobs import critical_speed as N
+from wheelrail.analysis import critical_speed as N
+from wheelrail.plotting.critical_speed import plot_bifurcation, plot_stability_map
 
 
 @pytest.fixture(scope="module")
@@ -161,7 +162,7 @@ def test_worn_hunts_at_a_lower_speed_than_new_bogie_hunting(loco, loco_new):
 def test_plot_bifurcation(elastic_result, tmp_path):
     from wheelrail.plotting.figures import save
 
-    fig = N.plot_bifurcation(elastic_result)
+    fig = plot_bifurcation(elastic_result)
     labels = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
     assert any("linear critical" in s for s in labels)
     assert any("nonlinear critical" in s for s in labels)
@@ -180,7 +181,7 @@ def test_stability_map_linear(elastic, tmp_path):
     for i, vc in enumerate(smap.linear_curve):
         assert np.all(smap.max_real[i, smap.speeds < vc - 0.5] < 0)
         assert np.all(smap.max_real[i, smap.speeds > vc + 0.5] > 0)
-    save(N.plot_stability_map(smap), tmp_path / "m.png")
+    save(plot_stability_map(smap), tmp_path / "m.png")
     assert (tmp_path / "m.png").stat().st_size > 1000
 
 
@@ -201,7 +202,7 @@ def test_stability_map_with_limit_cycles(elastic, elastic_result):
     assert smap.persistent[1, 0] and np.isnan(smap.nonlinear_curve[1])
     doc = json.loads(json.dumps(smap.as_dict(), allow_nan=True))
     assert doc["mode"] == "any" and len(doc["nonlinear_bracket_m_s"]) == 2
-    assert N.plot_stability_map(smap) is not None
+    assert plot_stability_map(smap) is not None
 
 
 # ------------------------------------------------------------------------------ command line
@@ -237,6 +238,16 @@ def test_cli_critical_speed_bad_input_is_one_line(tmp_path, capsys, argv, messag
     assert rc == 2
     err = capsys.readouterr().err.strip()
     assert message in err and "\n" not in err and "error" in err
+    assert not out.exists()
+
+
+def test_job_refuses_a_map_without_conicity_before_computing(tmp_path):
+    """The stability map needs a conical wheel: refused at once, nothing written."""
+    from wheelrail.jobs.critical_speed import run_critical_speed
+
+    out = tmp_path / "o"
+    with pytest.raises(wr.InputError, match="no conicity"):
+        run_critical_speed("loco_2te116_worn_profile", out, with_map=True)
     assert not out.exists()
 
 

@@ -14,6 +14,7 @@ import pytest
 from scipy.spatial import cKDTree
 
 import wheelrail  # noqa: F401  (turns on x64)
+from wheelrail.io.profile_files import load_profile, read_csv_profile, read_simpack
 from wheelrail.profiles.profile import (
     BUILTIN_PROFILES,
     Profile,
@@ -24,10 +25,7 @@ from wheelrail.profiles.profile import (
     flange_thickness,
     gost_loco_tyre,
     head_width,
-    load_profile,
     r65,
-    read_csv_profile,
-    read_simpack,
     s1002,
     s1002_exact_z,
     top_of_rail,
@@ -213,9 +211,10 @@ def test_1520_profiles_main_dimensions():
     assert float(w.slope_at(50 * MM)) == pytest.approx(1 / 7, rel=1e-6)
     assert "APPROXIMATE" in w.source and "APPROXIMATE" in (r65.__doc__ or "")
     r = r65()
-    from wheelrail.profiles.profile import _rail_head
-
-    depth = -_rail_head(300.0, 80.0, 15.0, 10.0, 37.5, 1 / 20, 40.0)["tp"][1] * MM
+    # the R15 corner arcs meet the 1:20 flanks at |y| = 37.5 mm: the head is 75 mm wide there
+    assert float(r.slope_at(37.6 * MM)) == pytest.approx(-20.0, rel=1e-9)
+    assert float(r.slope_at(-37.6 * MM)) == pytest.approx(20.0, rel=1e-9)
+    depth = -float(r.z_at(37.5 * MM))
     assert head_width(r, depth=depth) == pytest.approx(75.0 * MM, abs=0.01 * MM)
     assert float(r.z_at(5 * MM)) == pytest.approx(-(0.3 - math.sqrt(0.3**2 - 0.005**2)), rel=1e-6)
     laid = cant(r, 1 / 20)  # 1520 mm track: 1:20 cant makes the 1:20 gauge flank vertical
@@ -338,13 +337,14 @@ BAD_SIMPACK = {
     "type value": (lambda p: simpack_text(p, typ=5), "type", ["type = 5 unknown"]),
     "missing type": (lambda p: (simpack_text(p)[0].replace("  type = 1   ! 0 rail, 1 wheel\n", ""), 2), None,
                      ["missing field 'type'"]),
-    "text value": (lambda p: simpack_text(p, fields={"inversion": "yes"}), "inversion", ["not a number"]),
+    "text value": (lambda p: simpack_text(p, fields={"inversion": "yes"}), "inversion",
+                   ["field 'inversion': 'yes' is not a plain number"]),
     "bad units": (lambda p: simpack_text(p, fields={"units.len.f": "25.4"}), "units.len.f",
                   ["unexpected length unit"]),
     "unit name": (lambda p: simpack_text(p, fields={"units.len": "'inch'"}), "units.len", ["unknown length unit"]),
     "unit conflict": (lambda p: simpack_text(p, fields={"units.len": "'m'"}), "units.len", ["contradicts"]),
     "missing units": (lambda p: simpack_text(p, drop=("units.len.f",)), "spline.begin", ["missing units.len.f"]),
-    "non-numeric point": (lambda p: simpack_text(p, point_lines={5: "  1.0  abc"}), "p5", ["'abc' is not a number"]),
+    "non-numeric point": (lambda p: simpack_text(p, point_lines={5: "  1.0  abc"}), "p5", ["'abc' is not a plain number"]),
     "nan point": (lambda p: simpack_text(p, point_lines={7: "  nan  1.0"}), "p7", ["NaN"]),
     "four values": (lambda p: simpack_text(p, point_lines={3: "  1 2 3 4"}), "p3", ["got 4 values"]),
     "too few": (lambda p: simpack_text(p[:9]), "point.end", ["only 9 points"]),
@@ -416,7 +416,7 @@ def test_csv_errors_name_file_and_line(tmp_path, case):
         text, line, frag = csv_text(rows=rows), 6, "NaN"
     elif case == "text":
         rows[2] = ("x1", 0.0)
-        text, line, frag = csv_text(rows=rows), 4, "'x1' is not a number"
+        text, line, frag = csv_text(rows=rows), 4, "'x1' is not a plain number"
     elif case == "few":
         text, line, frag = csv_text(rows=rows[:5]), 6, "only 5 points"
     elif case == "unsorted":

@@ -1,5 +1,6 @@
-"""Parameter sensitivities (wheelrail.jobs.sensitivity): the parameter table, reverse and forward
-mode against central finite differences, the critical-speed derivative by the
+"""Parameter sensitivities (wheelrail.analysis.sensitivity, wheelrail.io.sensitivity_config,
+wheelrail.jobs.sensitivity): the parameter table (vehicle-file keys, units, get/set), reverse
+and forward mode against central finite differences, the critical-speed derivative by the
 implicit-function theorem against central differences of the bisection, outputs and CLI.
 
 Agreement criterion for the all-parameter check: elasticities e = s/f·df/dp with the scale
@@ -8,6 +9,7 @@ s = |p| (1 in SI units where p = 0, e.g. a wheelset at x = 0). Every parameter w
 absolute difference must stay under 1e-4 of the floor (1e-8·max|e|)."""
 
 import csv
+import time
 
 import jax
 import jax.numpy as jnp
@@ -16,8 +18,13 @@ import pytest
 
 import wheelrail as wr
 from wheelrail import cli
-from wheelrail.jobs import sensitivity as S
+from wheelrail.analysis import sensitivity as S
+from wheelrail.dynamics import parameters as P
 from wheelrail.dynamics.stability import critical_speed
+from wheelrail.io.sensitivity_config import (SensitivityConfigError, load_sensitivity_config,
+                                             write_sensitivity_table)
+from wheelrail.io.vehicle_file import SCHEMA
+from wheelrail.plotting.sensitivity import plot_elasticities
 
 
 @pytest.fixture(scope="module")
@@ -58,19 +65,24 @@ def _check_elasticities(e_ad, e_fd, rtol=1e-4, floor_rel=1e-4):
 # ------------------------------------------------------------------------- parameter table
 
 def test_parameter_table_lists_every_float_scalar(loco):
-    table = S.parameter_table(loco)
+    table = P.parameter_table(loco)
     names = [p.name for p in table]
     assert len(names) == len(set(names)) == 98
-    for name in ("wheelsets.mass[0]", "wheelsets.mass[5]", "primary.k_y[3]", "geometry.conicity",
-                 "creep.cx", "flange.f0", "carbody.mass[0]", "bogies.x[1]", "traction.c2"):
+    for name in ("wheelset.mass[0]", "wheelset.mass[5]", "primary.k_y[3]", "geometry.conicity",
+                 "geometry.half_contact_base", "wheelset.axle_load[2]", "creep.cx", "flange.f0",
+                 "carbody.mass", "layout.bogie_x[1]", "layout.wheelset_x[4]", "traction.c2"):
         assert name in names
     by = {p.name: p for p in table}
-    assert by["wheelsets.mass[0]"].value == 3800.0 and by["wheelsets.mass[0]"].unit == "kg"
+    assert by["wheelset.mass[0]"].value == 3800.0 and by["wheelset.mass[0]"].unit == "kg"
     assert by["primary.k_psi[2]"].unit == "N m/rad"
     assert by["geometry.conicity"].value == pytest.approx(0.19) and by["geometry.conicity"].unit == "-"
     assert by["flange.rail_stiffness"].unit == "N/m" and by["creep.psi0"].unit == "-"
+    # the file's axle load (226 kN), twice the model's wheel load
+    assert by["wheelset.axle_load[0]"].value == 226e3 and by["wheelset.axle_load[0]"].unit == "N"
+    # the one field with no vehicle-file key keeps its model path
+    assert [p.name for p in table if not p.in_file] == ["carbody.x"]
     # a changed copy, the original untouched
-    m2 = S.with_parameters(loco, {"geometry.conicity": 0.3, "primary.k_y[1]": 5e7})
+    m2 = P.with_parameters(loco, {"geometry.conicity": 0.3, "primary.k_y[1]": 5e7})
     assert float(m2.geometry.conicity) == 0.3 and float(m2.primary.k_y[1]) == 5e7
     assert float(m2.primary.k_y[0]) == 1e8 and float(loco.geometry.conicity) == pytest.approx(0.19)
     # a bare leaf name selects every element
@@ -79,8 +91,11 @@ def test_parameter_table_lists_every_float_scalar(loco):
 
 
 def test_unknown_parameter_result_and_mode_are_refused(loco):
-    with pytest.raises(ValueError, match="unknown parameter 'geometry.conicty'.*geometry.conicity"):
+    with pytest.raises(ValueError, match="unknown parameter 'geometry.conicty'.*did you mean "
+                                         "geometry.conicity"):
         S.sensitivities(loco, "max_flange_force", ["geometry.conicty"])
+    with pytest.raises(ValueError, match="index 6 out of range"):
+        S.sensitivities(loco, "max_flange_force", ["primary.k_y[6]"])
     with pytest.raises(ValueError, match="unknown result 'max_force'"):
         S.sensitivities(loco, "max_force")
     with pytest.raises(ValueError, match="mode"):
@@ -100,8 +115,61 @@ def test_plain_function_and_auto_mode(elastic):
     c, psi0 = 0.05, float(elastic.creep.psi0)
     assert few.derivative("geometry.conicity") == pytest.approx(2 * c * psi0, rel=1e-12)
     assert many.derivative("creep.psi0") == pytest.approx(c * c, rel=1e-12)
-    assert many.derivative("wheelsets.mass[0]") == pytest.approx(1.0)
+    assert many.derivative("wheelset.mass[0]") == pytest.approx(1.0)
     assert many.derivative("primary.k_y[0]") == 0.0
+
+
+def test_derivatives_are_per_unit_of_the_file_value(elastic):
+    """``wheelset.axle_load`` is 2 x the model's wheel load: its derivative is half that per
+    wheel load, its value twice, the elasticity the same; a deprecated name is the same row."""
+    def f(model):
+        return jnp.sum(model.wheelsets.wheel_load ** 2) * model.geometry.b
+
+    tab = S.sensitivities(elastic, f, ["wheelset.axle_load", "geometry.half_contact_base"])
+    q, b = float(elastic.wheelsets.wheel_load[0]), float(elastic.geometry.b)
+    assert set(tab.names) == {"wheelset.axle_load[0]", "geometry.half_contact_base"}
+    row = next(r for r in tab.rows if r["name"] == "wheelset.axle_load[0]")
+    assert row["value"] == 2 * q and row["unit"] == "N"
+    assert row["derivative"] == pytest.approx(2 * q * b / 2, rel=1e-12)
+    assert row["elasticity"] == pytest.approx(2.0, rel=1e-12)
+    with pytest.warns(DeprecationWarning, match="geometry.half_contact_base"):
+        old = S.sensitivities(elastic, f, ["geometry.b"])
+    assert old.names == ["geometry.half_contact_base"]
+    assert old.derivative("geometry.half_contact_base") == pytest.approx(q * q, rel=1e-12)
+    with pytest.raises(ValueError, match="wheelset.axle_load"):
+        S.sensitivities(elastic, f, ["wheelsets.wheel_load"])
+
+
+def test_set_get_round_trip_and_units_of_every_parameter(loco):
+    """Every parameter: set then get gives the value back (file units), only its own field
+    changes, and a file key's unit is the SI unit of its vehicle-file dimension."""
+    dims = {}
+    for section, keys in SCHEMA.items():
+        for key, spec in keys.items():
+            dims.setdefault(f"{section.split('.')[0]}.{key}", spec[0].removesuffix("[]"))
+    leaves0 = jax.tree_util.tree_leaves(loco)
+    for p in P.parameter_table(loco):
+        assert P.resolve(loco, p.name) == p
+        m = P.set_parameter(loco, p.name, 1.25 * p.value + 1.0)
+        assert float(P.get_parameter(m, p.name)) == pytest.approx(1.25 * p.value + 1.0,
+                                                                  rel=1e-15), p.name
+        changed = [i for i, (a, b) in enumerate(zip(leaves0, jax.tree_util.tree_leaves(m)))
+                   if not np.array_equal(np.asarray(a), np.asarray(b))]
+        assert len(changed) == 1, p.name
+        if p.in_file:
+            assert p.dimension == dims[p.key], p.name
+            if p.key.startswith("traction."):
+                assert p.unit.startswith("N")  # per kN of weight
+            else:
+                assert p.unit == P.si_unit(p.dimension), p.name
+    # a whole per-body field: every element; traced values work (vmap)
+    m = P.set_parameter(loco, "wheelset.axle_load", 2e5)
+    np.testing.assert_array_equal(np.asarray(m.wheelsets.wheel_load), np.full(6, 1e5))
+    f = jax.vmap(lambda v: P.get_parameter(P.set_parameter(loco, "primary.k_psi[2]", v),
+                                           "primary.k_psi[2]"))
+    np.testing.assert_array_equal(f(jnp.array([1.0, 2.0])), [1.0, 2.0])
+    assert [P.si_unit(d) for d in ("force", "damping", "rot_damping", "inertia", "speed")] == \
+        ["N", "N s/m", "N m s/rad", "kg m2", "m/s"]
 
 
 def test_smooth_max_bounds():
@@ -148,7 +216,7 @@ def test_forward_and_reverse_agree_with_fit_loss(elastic):
         return (raw.ys[:, 0] - target) / 0.004
 
     loss = S.fit_loss(residuals)
-    names = ["geometry.conicity", "creep.psi0", "primary.k_y[0]", "wheelsets.mass[0]",
+    names = ["geometry.conicity", "creep.psi0", "primary.k_y[0]", "wheelset.mass[0]",
              "flange.f0", "geometry.flange_clearance"]
     fwd = S.sensitivities(elastic, loss, names, mode="forward")
     rev = S.sensitivities(elastic, loss, names, mode="reverse")
@@ -193,10 +261,10 @@ def test_wavelength_crossings_and_linear_match_central_differences(loco):
 # -------------------------------------------------- critical speed: implicit-function theorem
 
 def _vc_fd(model, name, rel=1e-4):
-    v = next(p.value for p in S.parameter_table(model) if p.name == name)
+    v = P.resolve(model, name).value
     h = rel * abs(v)
-    vp = critical_speed(S.with_parameters(model, {name: v + h}), tol=1e-11).speed
-    vm = critical_speed(S.with_parameters(model, {name: v - h}), tol=1e-11).speed
+    vp = critical_speed(P.with_parameters(model, {name: v + h}), tol=1e-11).speed
+    vm = critical_speed(P.with_parameters(model, {name: v - h}), tol=1e-11).speed
     return (vp - vm) / (2 * h), v
 
 
@@ -221,13 +289,13 @@ def test_critical_speed_derivative_matches_central_differences(vehicle, elastic_
 
 def test_outputs_csv_and_figure(tmp_path, elastic_vc_table):
     path = tmp_path / "s.csv"
-    S.write_sensitivity_table(path, elastic_vc_table)
+    write_sensitivity_table(path, elastic_vc_table)
     lines = path.read_text().splitlines()
     assert lines[0].startswith("# linear_critical_speed = ")
     rows = list(csv.DictReader(lines[1:]))
-    assert len(rows) == len(elastic_vc_table.rows) == len(S.parameter_table(wr.bundled_vehicle("wheelset_elastic")))
+    assert len(rows) == len(elastic_vc_table.rows) == len(P.parameter_table(wr.bundled_vehicle("wheelset_elastic")))
     assert rows[0]["rank"] == "1" and rows[0]["name"] == elastic_vc_table.rows[0]["name"]
-    fig = S.plot_elasticities(elastic_vc_table, top=20)
+    fig = plot_elasticities(elastic_vc_table, top=20)
     assert len(fig.axes[0].patches) == 20
     from wheelrail.plotting.figures import save
 
@@ -261,6 +329,9 @@ def test_cli_sensitivity_writes_table_json_and_figure(tmp_path, capsys):
 @pytest.mark.parametrize("body, message", [
     ('result = "max_force"\n', "unknown result 'max_force'"),
     ('parameters = ["geometry.conicty"]\n', "unknown parameter 'geometry.conicty'"),
+    ('parameters = ["primary.k_y[9]"]\n', "out of range"),
+    ('parameters = ["geometry.flange_thinning"]\n', "has no parameter 'geometry.flange_thinning'"),
+    ('result = "wavelength"\nmethod = "fourier"\n', "method"),
     ('speed = "30 kg"\n', "speed"),
     ('mode = "both"\n', "mode"),
     ('colour = "red"\n', "unknown key"),
@@ -272,3 +343,33 @@ def test_cli_sensitivity_bad_input_is_one_line(tmp_path, capsys, body, message):
     err = capsys.readouterr().err.strip()
     assert err.startswith("wheelrail: error: ") and message in err and "\n" not in err
     assert not (tmp_path / "o").exists()
+
+
+def test_config_takes_vehicle_file_keys_and_refuses_a_typo_before_compiling(tmp_path):
+    cfg = _config(tmp_path, 'vehicle = "wheelset_elastic"\nresult = "linear_critical_speed"\n'
+                            'parameters = ["geometry.half_contact_base", "wheelset.axle_load[0]",'
+                            ' "creep.cx", "primary.k_psi"]\n')
+    loaded = load_sensitivity_config(cfg)
+    assert loaded["names"][1] == "wheelset.axle_load[0]"
+    bad = _config(tmp_path, 'vehicle = "wheelset_elastic"\nparameters = ["flange.f00"]\n')
+    t0 = time.perf_counter()
+    with pytest.raises(SensitivityConfigError) as e:
+        load_sensitivity_config(bad)
+    msg = str(e.value)
+    assert "\n" not in msg and "did you mean flange.f0" in msg
+    assert time.perf_counter() - t0 < 10.0  # nothing compiled
+
+
+def test_fit_parameters_take_the_same_keys(loco):
+    """Identification's parameters (cx, f0 …) are addressed by the same vehicle-file keys."""
+    from wheelrail.analysis.identification import (ALL_KEYS, FILE_KEYS, ParameterSpace,
+                                                   fit_key, model_parameters)
+
+    start = model_parameters(loco)
+    for short in ALL_KEYS:
+        p = P.resolve(loco, FILE_KEYS[short])
+        assert fit_key(p.name) == short and p.value == start[short]
+    space = ParameterSpace(("creep.cx", "flange.f0"), {"creep.psi0": 0.4})
+    assert space.free == ("cx", "f0") and space.fixed == {"psi0": 0.4}
+    with pytest.raises(ValueError, match="did you mean creep.psi0"):
+        fit_key("creep.psi")

@@ -1,6 +1,8 @@
-"""Sweeps (``wheelrail.jobs.sweep``): grids, parameter paths, the vmapped batch against single runs,
-one-line errors, chunking, failed solves, the ``sweep`` command, sharding over two (CPU)
-devices in a subprocess, and the Dask backend (fast: 50 points; slow: 10 000 points).
+"""Sweeps (``wheelrail.analysis.sweep``, ``wheelrail.io.sweep_config``, ``wheelrail.jobs.sweep``):
+grids, parameters by their vehicle-file keys, the vmapped batch against single runs, one-line
+errors (before anything is compiled), chunking, failed solves, the ``sweep`` command, sharding
+over two (CPU) devices in a subprocess, and the Dask backend (fast: 50 points; slow: 10 000
+points; a missing ``distributed``).
 
 The cheap bundled ``wheelset_elastic`` (5 states) and short horizons keep this module fast;
 each distinct chunk shape costs one compilation, so tests share point sets where they can."""
@@ -23,9 +25,13 @@ import numpy as np
 import pytest
 
 import wheelrail as wr
-from wheelrail.jobs import sweep as sw
+from wheelrail.analysis import sweep as sw
+from wheelrail.dynamics import parameters as P
 from wheelrail import InputError
 from wheelrail.cli import build_parser
+from wheelrail.io.sweep_config import SweepConfigError, load_sweep_config
+from wheelrail.io.sweep_files import write_sweep_csv, write_sweep_json
+from wheelrail.jobs.sweep import plan_sweep_config
 from wheelrail.analysis.metrics import hunting_metrics
 from wheelrail.dynamics.simulation import postprocess, solve
 
@@ -108,40 +114,118 @@ def test_grid_and_points_errors_are_one_line(ws):
 
 def test_parameter_paths_with_and_without_index():
     loco = wr.bundled_vehicle("loco_2te116_worn")
-    names = sw.parameter_names(loco)
-    for n in ("speed", "flange.f0", "geometry.conicity", "geometry.flange_clearance",
-              "creep.cx", "creep.psi0", "primary.k_y"):
+    names = P.parameter_names(loco)
+    for n in ("flange.f0", "geometry.conicity", "geometry.flange_clearance",
+              "geometry.half_contact_base", "creep.cx", "creep.psi0", "primary.k_y",
+              "wheelset.axle_load", "bogie.mass", "layout.wheelset_x"):
         assert n in names
-    m = sw.set_parameter(loco, "primary.k_y[2]", 1.5e6)
+    m = P.set_parameter(loco, "primary.k_y[2]", 1.5e6)
     np.testing.assert_array_equal(np.asarray(m.primary.k_y)[[0, 1, 3, 4, 5]],
                                   np.asarray(loco.primary.k_y)[[0, 1, 3, 4, 5]])
     assert float(m.primary.k_y[2]) == 1.5e6
-    m = sw.set_parameter(loco, "primary.k_y", 2.5e6)  # no index: every element
+    m = P.set_parameter(loco, "primary.k_y", 2.5e6)  # no index: every element
     assert np.all(np.asarray(m.primary.k_y) == 2.5e6) and m.primary.k_y.shape == (6,)
-    m = sw.set_parameter(loco, "geometry.flange_clearance", 0.012)
+    m = P.set_parameter(loco, "geometry.flange_clearance", 0.012)
     assert float(m.geometry.flange_clearance) == 0.012
-    m = sw.set_parameter(sw.set_parameter(loco, "creep.psi0", 0.3), "creep.cx", 0.01)
+    m = P.set_parameter(P.set_parameter(loco, "creep.psi0", 0.3), "creep.cx", 0.01)
     assert float(m.creep.psi0) == 0.3 and float(m.creep.cx) == 0.01
     assert float(loco.creep.psi0) != 0.3  # the original is untouched
     # traced values (inside vmap) work too
-    f = jax.vmap(lambda v: sw.set_parameter(loco, "flange.f0", v).flange.f0)
+    f = jax.vmap(lambda v: P.set_parameter(loco, "flange.f0", v).flange.f0)
     np.testing.assert_array_equal(f(jnp.array([0.1, 0.2])), [0.1, 0.2])
 
 
 def test_parameter_errors_are_one_line(ws):
     with pytest.raises(ValueError) as e:
-        sw.set_parameter(ws, "flange.mu", 0.3)
+        P.set_parameter(ws, "flange.mu", 0.3)
     msg = one_line(e)
     assert "'flange.mu'" in msg and "flange.f0" in msg and "geometry.conicity" in msg
     with pytest.raises(ValueError) as e:
         sw.run_sweep(ws, {"speed": [20.0], "bogus": [1.0]}, 1.0, progress=False)
     assert "'bogus'" in one_line(e) and "primary.k_y[0]" in str(e.value)
     with pytest.raises(ValueError) as e:
-        sw.set_parameter(ws, "flange.f0[0]", 0.3)
+        P.set_parameter(ws, "flange.f0[0]", 0.3)
     assert "scalar" in one_line(e)
     with pytest.raises(ValueError) as e:
-        sw.set_parameter(ws, "primary.k_y[3]", 1.0)
+        P.set_parameter(ws, "primary.k_y[3]", 1.0)
     assert "out of range" in one_line(e)
+
+
+def test_vehicle_file_keys_in_a_grid(ws):
+    """Grid axes named by vehicle-file keys set the model's fields (axle load = 2 x wheel load,
+    half_contact_base = b); a deprecated model-field name is the same parameter."""
+    pts = {"speed": np.array([30.0, 45.0]), "wheelset.axle_load": np.array([1.8e5, 2.2e5]),
+           "geometry.half_contact_base": np.array([0.74, 0.76])}
+    res = sw.run_sweep(ws, pts, T_END, chunk_size=0, dt=1e-3, progress=False)
+    assert res.table["success"].all()
+    assert list(res.table)[:3] == ["speed", "wheelset.axle_load", "geometry.half_contact_base"]
+    assert res.units == {"speed": "m/s", "wheelset.axle_load": "N",
+                         "geometry.half_contact_base": "m"}
+    for i in range(2):  # the same runs on models changed beforehand
+        model = eqx.tree_at(lambda m: (m.wheelsets.wheel_load, m.geometry.b), ws,
+                            (jnp.full(1, pts["wheelset.axle_load"][i] / 2),
+                             jnp.asarray(pts["geometry.half_contact_base"][i])))
+        one = sw.run_sweep(model, {"speed": pts["speed"][i:i + 1]}, T_END, dt=1e-3,
+                           progress=False)
+        for m in sw.DEFAULT_METRICS:
+            np.testing.assert_allclose(res.table[m][i], one.table[m][0], rtol=1e-9, err_msg=m)
+    with pytest.warns(DeprecationWarning, match="geometry.half_contact_base"):
+        old = sw.plan_sweep(ws, {"speed": [30.0], "geometry.b": [0.75]}, T_END, progress=False)
+    assert old.spec.params[0].name == "geometry.half_contact_base"
+    with pytest.warns(DeprecationWarning), pytest.raises(ValueError) as e:  # one parameter, twice
+        sw.plan_sweep(ws, {"speed": [30.0], "geometry.b": [0.75],
+                           "geometry.half_contact_base": [0.75]}, T_END, progress=False)
+    assert "same parameter" in one_line(e)
+
+
+def test_typo_in_a_grid_is_one_line_with_a_suggestion_before_compiling(tmp_path):
+    cfg = tmp_path / "typo.toml"
+    cfg.write_text(CONFIG.replace('"flange.f0"', '"geometry.flange_clearence"'))
+    t0 = time.perf_counter()
+    with pytest.raises(SweepConfigError) as e:
+        load_sweep_config(cfg)
+    msg = one_line(e)
+    assert "did you mean geometry.flange_clearance" in msg
+    assert "grid geometry.flange_clearence" in msg
+    assert time.perf_counter() - t0 < 10.0  # the vehicle file is read, nothing compiled
+    # a vehicle-file key of a profile geometry on a conical vehicle: said so, not "unknown"
+    cfg.write_text(CONFIG.replace('"flange.f0"', '"geometry.flange_thinning"'))
+    with pytest.raises(SweepConfigError) as e:
+        load_sweep_config(cfg)
+    assert "has no parameter 'geometry.flange_thinning'" in one_line(e)
+
+
+def test_flange_thinning_of_a_profile_geometry_is_a_grid_axis(tmp_path):
+    """The issue's example: ``geometry.flange_thinning`` (the vehicle-file key) is the profile
+    geometry's wear, in the file's units; ``geometry.wear`` is its deprecated alias."""
+    cfg = tmp_path / "wear.toml"
+    text = CONFIG.replace('"wheelset_elastic"', '"loco_2te116_worn_profile"')
+    cfg.write_text(text.replace('"flange.f0" = [0.2, 0.3]',
+                                '"geometry.flange_thinning" = ["4 mm", "8 mm"]'))
+    loaded = load_sweep_config(cfg)
+    np.testing.assert_allclose(loaded["points"].axes["geometry.flange_thinning"], [0.004, 0.008])
+    model = loaded["model"]
+    p = P.resolve(model, "geometry.flange_thinning")
+    assert (p.field, p.unit, p.value) == ("geometry.wear", "m", float(model.geometry.wear))
+    assert float(P.set_parameter(model, p.name, 0.004).geometry.wear) == 0.004
+    with pytest.warns(DeprecationWarning, match="geometry.flange_thinning"):
+        assert P.resolve(model, "geometry.wear") == p
+    with pytest.raises(P.ParameterError, match="did you mean geometry.flange_thinning"):
+        P.resolve(model, "geometry.flange_thining")
+
+
+def test_dask_missing_is_one_line_naming_the_extra(ws, monkeypatch, tmp_path):
+    monkeypatch.setitem(sys.modules, "distributed", None)  # import distributed fails
+    with pytest.raises(InputError) as e:
+        sw.run_sweep(ws, {"speed": [20.0, 30.0]}, T_END, backend="dask", progress=False)
+    assert 'pip install "wheelrail[distributed]"' in one_line(e)
+    cfg = tmp_path / "d.toml"
+    cfg.write_text(CONFIG.replace('backend = "local"', 'backend = "dask"'))
+    out = tmp_path / "out"
+    args = sweep_parser().parse_args(["sweep", str(cfg), "--out", str(out), "--quiet"])
+    with pytest.raises(InputError) as e:
+        args.func(args)
+    assert "wheelrail[distributed]" in one_line(e) and not out.exists()
 
 
 def test_run_errors_before_running_are_one_line(ws):
@@ -174,12 +258,9 @@ def test_memory_estimate_picks_the_chunk(ws):
     mb = sw.estimate_point_mb(ws, int(T_END * sw.DEFAULT_SAVE_HZ) + 1)
 
     def plan(limit_mb, threads):
-        return sw._prepare(ws, {"speed": np.linspace(20, 60, 9)}, T_END, init=None,
-                           metrics=sw.DEFAULT_METRICS, settle=None, chunk_size=None,
-                           memory_limit_mb=limit_mb, dt=None, solver="tsit5", progress=False,
-                           keep_histories=False, backend="local", client=None, rtol=1e-6,
-                           atol=1e-8, max_steps=1000, save_hz=sw.DEFAULT_SAVE_HZ, devices=1,
-                           n_workers=2, threads=threads)
+        return sw.plan_sweep(ws, {"speed": np.linspace(20, 60, 9)}, T_END,
+                             memory_limit_mb=limit_mb, progress=False, max_steps=1000,
+                             devices=1, threads=threads)
 
     p = plan(2.5 * mb, 1)
     assert (p.chunk, p.n_chunks, p.threads) == (2, 5, 1)
@@ -236,8 +317,8 @@ def test_vmapped_sweep_equals_single_runs_constant_step(ws):
 
     sel = ts >= settle
     for i in range(3):
-        model = sw.set_parameter(ws, "flange.f0", pts["flange.f0"][i])
-        model = sw.set_parameter(model, "geometry.conicity", pts["geometry.conicity"][i])
+        model = P.set_parameter(ws, "flange.f0", pts["flange.f0"][i])
+        model = P.set_parameter(model, "geometry.conicity", pts["geometry.conicity"][i])
         v = float(pts["speed"][i])
         raw, (yw, pw, _, _, con) = single(model, v)
         y1 = np.asarray(yw[:, 0])
@@ -305,8 +386,8 @@ def test_failed_solve_is_masked_without_touching_neighbours(ws, base_points, who
 
 
 def test_csv_and_json_export(whole, tmp_path):
-    whole.to_csv(tmp_path / "t.csv")
-    whole.to_json(tmp_path / "t.json")
+    write_sweep_csv(tmp_path / "t.csv", whole)
+    write_sweep_json(tmp_path / "t.json", whole)
     rows = list(csv.DictReader((tmp_path / "t.csv").open()))
     assert len(rows) == 7 and rows[0]["success"] == "true" and rows[0]["message"] == "success"
     assert float(rows[3]["max_N2"]) == pytest.approx(whole.table["max_N2"][3], rel=1e-11)
@@ -366,6 +447,11 @@ def test_cli_sweep_writes_csv_json_png(tmp_path, capsys):
      "memory_limit_mb"),
     (lambda t: t + '\n[sweep.init]\n"ws7.y" = "2 mm"\n', "ws7.y"),
     (lambda t: t.replace("[sweep.grid]", "[sweep.grid]\n\"primary.k_y[4]\" = [1e6]"), "out of range"),
+    (lambda t: t.replace('"flange.f0"', '"flange.f0[0]"'), "scalar"),
+    (lambda t: t.replace('"flange.f0" = [0.2, 0.3]', '"wheelset.mass" = ["1 MN/m"]'),
+     "wheelset.mass"),
+    (lambda t: t.replace("memory_limit_mb = 500", "memory_limit_mb = 500\nmetrics = [\"max_N3\"]"),
+     "max_N3"),
 ])
 def test_cli_bad_config_is_one_line_and_writes_nothing(tmp_path, edit, fragment):
     text = edit(CONFIG)
@@ -384,9 +470,10 @@ def test_example_configs_load():
     files = sorted((ROOT / "src" / "wheelrail" / "data" / "sweeps").glob("*.toml"))
     assert len(files) >= 2
     for f in files:
-        cfg = sw.load_sweep_config(f)
+        cfg = load_sweep_config(f)
         assert len(cfg["points"]["speed"]) >= 2 and cfg["t_end"] > 0
-    conic = sw.load_sweep_config(ROOT / "src" / "wheelrail" / "data" / "sweeps" / "loco_worn_speed_conicity.toml")
+        plan_sweep_config(cfg, progress=False)  # every setting accepted by the engine
+    conic = load_sweep_config(ROOT / "src" / "wheelrail" / "data" / "sweeps" / "loco_worn_speed_conicity.toml")
     assert list(conic["points"].axes) == ["speed", "geometry.conicity"]
     assert conic["init"]["ws2.y"] == pytest.approx(0.008)
 
@@ -395,7 +482,7 @@ def test_example_configs_load():
 
 SHARD_SCRIPT = textwrap.dedent("""
     import json, numpy as np, jax, wheelrail as wr
-    from wheelrail.jobs.sweep import run_sweep
+    from wheelrail.analysis.sweep import run_sweep
     assert len(jax.devices()) == 2, jax.devices()
     m = wr.bundled_vehicle("wheelset_elastic")
     pts = {"speed": np.array([20.0, 30.0, 40.0, 50.0, 60.0]),
@@ -427,7 +514,11 @@ def test_sharding_over_two_cpu_devices_matches_one_device():
 
 # ---------------------------------------------------------------------------------- Dask
 
+NEEDS_DASK = "needs the [distributed] extra: pip install 'wheelrail[distributed]'"
+
+
 def test_dask_backend_matches_local_50_points(ws):
+    pytest.importorskip("distributed", reason=NEEDS_DASK)
     pts = sw.grid(speed=np.linspace(20, 62, 10), **{"flange.f0": [0.1, 0.2, 0.3, 0.4, 0.5]})
     local = sw.run_sweep(ws, pts, T_END, chunk_size=10, progress=False)
     dask = sw.run_sweep(ws, pts, T_END, chunk_size=10, progress=False, backend="dask")
@@ -441,6 +532,7 @@ def test_dask_10k_points_on_local_cluster(ws):
     """10 000 points (100 speeds x 100 flange friction values, 0.5 s each) as 40 tasks of 250
     on a LocalCluster of 2 single-threaded workers; chunks 0 and 20 rerun locally, with the
     same chunk layout, agree to 1e-9."""
+    pytest.importorskip("distributed", reason=NEEDS_DASK)
     chunk = 250
     pts = sw.grid(speed=np.linspace(20, 60, 100), **{"flange.f0": np.linspace(0.1, 0.4, 100)})
     t0 = time.perf_counter()

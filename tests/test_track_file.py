@@ -18,7 +18,8 @@ import numpy as np
 import pytest
 
 import wheelrail  # noqa: F401  (x64)
-from wheelrail.track.irregularity import generate_irregularity, load_irregularity
+from wheelrail.io.irregularity_file import load_irregularity
+from wheelrail.track.irregularity import generate_irregularity
 from wheelrail.track.layout import GRAVITY, balance_speed, cant_deficiency
 from wheelrail.io.track_file import (
     TrackFileError,
@@ -247,7 +248,7 @@ REFUSALS = {
     "spectrum seed missing": (_irr(spectrum="FRA5", length="100 m"),
                               ["[irregularity] seed", "missing"]),
     "spectrum seed float": (_irr(spectrum="FRA5", seed=1.5, length="100 m"),
-                            ["[irregularity] seed", "integer"]),
+                            ["[irregularity] seed", "whole number"]),
     "spectrum length missing": (_irr(spectrum="FRA5", seed=1), ["[irregularity] length",
                                                                 "missing"]),
     "spectrum too few samples": (_irr(spectrum="FRA5", seed=1, length="0.5 m"),

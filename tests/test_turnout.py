@@ -18,7 +18,7 @@ import pytest
 import wheelrail as wr
 from wheelrail.dynamics.simulation import postprocess, solve
 from wheelrail.track.layout import TrackElement, build_track
-from wheelrail.track.turnout import build_turnout, phases, total_reaction
+from wheelrail.track.turnout import build_turnout, total_reaction
 from wheelrail.jobs.turnout import default_turnout_track, run_turnout
 
 

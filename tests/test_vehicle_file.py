@@ -16,7 +16,7 @@ import pytest
 import wheelrail
 from wheelrail import VehicleFileError, load_vehicle, vehicle_from_dict
 from wheelrail.io.bundled import BUNDLED
-from wheelrail._util.units import UnitError, parse_quantity
+from wheelrail.io import UnitError, parse_quantity
 
 VEHICLES = Path(__file__).parents[1] / "src" / "wheelrail" / "data" / "vehicles"
 LOCO = VEHICLES / "loco_2te116_worn.toml"
@@ -299,6 +299,20 @@ def test_file_errors_are_prefixed_with_the_file_name(tmp_path):
 
 def test_vehicle_file_error_is_a_value_error():
     assert issubclass(VehicleFileError, ValueError)
+
+
+def test_every_reader_error_is_an_input_error():
+    """Each file reader's error class derives from InputError (the CLI's exit status 2)."""
+    from wheelrail import InputError
+    from wheelrail.io.curves import CurveError
+    from wheelrail.io.delta_r import ConicityInputError
+    from wheelrail.io.track_file import TrackFileError
+    from wheelrail.profiles.profile import ProfileError
+    from wheelrail.track.irregularity import IrregularityError
+
+    for cls in (VehicleFileError, TrackFileError, CurveError, IrregularityError, ProfileError,
+                ConicityInputError, UnitError):
+        assert issubclass(cls, InputError), cls
 
 
 # ---------------------------------------------------------------- known bugs (see report)

@@ -14,10 +14,11 @@ import wheelrail as wr
 from wheelrail import VehicleFileError, vehicle_from_dict
 from wheelrail.profiles.conicity import conicity_table
 from wheelrail.io.bundled import bundled_vehicle_path
-from wheelrail.jobs.paper import PAPER_VALUES, TOLERANCES, paper_metrics
+from wheelrail.analysis.paper_metrics import PAPER_VALUES, TOLERANCES, paper_metrics
 from wheelrail.dynamics.initial import lateral_kick
 from wheelrail.profiles.tables import contact_tables
-from wheelrail.profiles.profile import cant, load_profile, worn_wheel_z
+from wheelrail.io.profile_files import load_profile
+from wheelrail.profiles.profile import cant, worn_wheel_z
 
 PATH = bundled_vehicle_path("loco_2te116_worn_profile")
 DOC = tomllib.loads(PATH.read_text())

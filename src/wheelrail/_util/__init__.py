@@ -2,4 +2,11 @@
 
 Imports nothing from the rest of wheelrail."""
 
-from .errors import InputError as InputError, SolveError as SolveError
+from .errors import InputError as InputError
+from .errors import SolveError as SolveError
+from .files import atomic_write as atomic_write
+from .files import json_safe as json_safe
+from .units import UNITS as UNITS
+from .units import normalise_unit as normalise_unit
+from .units import parse_quantity as parse_quantity
+from .units import UnitError as UnitError

@@ -5,8 +5,17 @@ Imports ``dynamics``, ``profiles``, ``contact``, ``track``, ``_util``; never ``i
 ``jobs`` or ``cli``.
 """
 
+from .critical_speed import NonlinearCriticalSpeed as NonlinearCriticalSpeed
+from .critical_speed import StabilityMap as StabilityMap
+from .critical_speed import amplitude_sweep as amplitude_sweep
+from .critical_speed import default_kick as default_kick
+from .critical_speed import nonlinear_critical_speed as nonlinear_critical_speed
+from .critical_speed import stability_map as stability_map
+from .fit_residuals import residual_function as residual_function
 from .identification import TKACHENKO_KEYS as TKACHENKO_KEYS
 from .identification import ALL_KEYS as ALL_KEYS
+from .identification import FILE_KEYS as FILE_KEYS
+from .identification import fit_key as fit_key
 from .identification import BOUNDS as BOUNDS
 from .identification import GAUGE_FIXED as GAUGE_FIXED
 from .identification import GAUGE_DIRECTIONS as GAUGE_DIRECTIONS
@@ -25,6 +34,10 @@ from .identification import fit as fit
 from .identification import identifiability as identifiability
 from .identification import gauge_check as gauge_check
 from .identification import combination_label as combination_label
+from .metrics import hunting_metrics as hunting_metrics
+from .paper_metrics import PAPER_VALUES as PAPER_VALUES
+from .paper_metrics import TOLERANCES as TOLERANCES
+from .paper_metrics import paper_metrics as paper_metrics
 from .safety import NADAL_EN14363 as NADAL_EN14363
 from .safety import ClimbRisk as ClimbRisk
 from .safety import axle_lateral_force as axle_lateral_force
@@ -34,4 +47,36 @@ from .safety import nadal_limit as nadal_limit
 from .safety import prudhomme_limit as prudhomme_limit
 from .safety import wheel_y_over_q as wheel_y_over_q
 from .safety import y_over_q_from_contact as y_over_q_from_contact
-from .metrics import hunting_metrics as hunting_metrics
+from .sensitivity import AUTO_REVERSE_ABOVE as AUTO_REVERSE_ABOVE
+from .sensitivity import MODES as MODES
+from .sensitivity import RESULTS as RESULTS
+from .sensitivity import ScalarResult as ScalarResult
+from .sensitivity import SensitivityTable as SensitivityTable
+from .sensitivity import critical_speed_gradient as critical_speed_gradient
+from .sensitivity import eigenvalue_gradient as eigenvalue_gradient
+from .sensitivity import fit_loss as fit_loss
+from .sensitivity import linear_critical_speed as linear_critical_speed
+from .sensitivity import max_flange_force as max_flange_force
+from .sensitivity import parameter_function as parameter_function
+from .sensitivity import sensitivities as sensitivities
+from .sensitivity import smooth_max as smooth_max
+from .sensitivity import wavelength as wavelength
+from .sensitivity import yaw_amplitude as yaw_amplitude
+from .sweep import METRICS as METRICS
+from .sweep import DEFAULT_METRICS as DEFAULT_METRICS
+from .sweep import DEFAULT_KICK as DEFAULT_KICK
+from .sweep import DEFAULT_SAVE_HZ as DEFAULT_SAVE_HZ
+from .sweep import MEMORY_FACTOR as MEMORY_FACTOR
+from .sweep import DASK_EXTRA as DASK_EXTRA
+from .sweep import Grid as Grid
+from .sweep import SweepPlan as SweepPlan
+from .sweep import SweepResult as SweepResult
+from .sweep import grid as grid
+from .sweep import plan_sweep as plan_sweep
+from .sweep import execute_sweep as execute_sweep
+from .sweep import run_sweep as run_sweep
+from .sweep import estimate_point_mb as estimate_point_mb
+from .sweep import require_distributed as require_distributed
+from .turnout import solve_turnout as solve_turnout
+from .turnout import turnout_metrics as turnout_metrics
+from .turnout import turnout_series as turnout_series

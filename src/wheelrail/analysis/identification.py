@@ -24,6 +24,10 @@ explicitly: ``d_x = d_y = 1`` and Ψ0 held at its start value during the fit; af
 peak longitudinal adhesion coefficient (the paper's meaning of Ψ0). The curves are unchanged
 by construction.
 
+Parameters are named by their short keys (``cx``, ``psi0``, ``f0``) or, the same, by their
+vehicle-file keys (``creep.cx``, ``creep.psi0``, ``flange.f0``; :data:`FILE_KEYS`,
+:func:`fit_key`), as everywhere in wheelrail (:mod:`wheelrail.dynamics.parameters`).
+
 Free parameters are optimised in unconstrained coordinates (:class:`ParameterSpace`): log
 for positive ones, logit for bounded ones (``0 < f0 < 1``, ``0 < Ψ0 < 1``,
 ``0.05 < g < 5``), and reported in physical ones.
@@ -44,6 +48,7 @@ null directions.
 
 from __future__ import annotations
 
+import difflib
 import math
 import time
 from dataclasses import dataclass, field
@@ -59,6 +64,8 @@ from ..contact.creep import TkachenkoLaw
 __all__ = [
     "TKACHENKO_KEYS",
     "ALL_KEYS",
+    "FILE_KEYS",
+    "fit_key",
     "BOUNDS",
     "GAUGE_FIXED",
     "GAUGE_DIRECTIONS",
@@ -81,6 +88,24 @@ __all__ = [
 
 TKACHENKO_KEYS = ("psi0", "ax", "bx", "cx", "dx", "ex", "gx", "ay", "by", "cy", "dy", "ey", "gy")
 ALL_KEYS = TKACHENKO_KEYS + ("f0",)
+
+#: The vehicle-file key of every identification parameter (its name in sweeps and
+#: sensitivities): ``cx`` is ``creep.cx``, ``f0`` is ``flange.f0``.
+FILE_KEYS = {**{k: f"creep.{k}" for k in TKACHENKO_KEYS}, "f0": "flange.f0"}
+_SHORT = {v: k for k, v in FILE_KEYS.items()}
+
+
+def fit_key(name: str) -> str:
+    """The short key (``cx``) of an identification parameter named by it or by its
+    vehicle-file key (``creep.cx``); a ``ValueError`` with the closest names otherwise."""
+    if name in ALL_KEYS:
+        return name
+    if name in _SHORT:
+        return _SHORT[name]
+    close = difflib.get_close_matches(str(name), [*ALL_KEYS, *FILE_KEYS.values()], n=3)
+    hint = f"; did you mean {', '.join(close)}?" if close else ""
+    raise ValueError(f"unknown parameter '{name}'{hint} (known: {', '.join(ALL_KEYS)}, or "
+                     f"their vehicle-file keys creep.psi0 ... creep.gy, flange.f0)")
 
 #: Bounds of the bounded parameters (others are positive, log-transformed).
 BOUNDS = {"psi0": (0.0, 1.0), "f0": (0.0, 1.0), "gx": (0.05, 5.0), "gy": (0.05, 5.0)}
@@ -137,9 +162,9 @@ class ParameterSpace:
     fixed: dict = field(default_factory=dict)
 
     def __post_init__(self):
-        for n in (*self.free, *self.fixed):
-            if n not in ALL_KEYS:
-                raise ValueError(f"unknown parameter '{n}' (known: {', '.join(ALL_KEYS)})")
+        # vehicle-file keys (creep.cx, flange.f0) are stored by their short keys
+        object.__setattr__(self, "free", tuple(fit_key(n) for n in self.free))
+        object.__setattr__(self, "fixed", {fit_key(n): v for n, v in self.fixed.items()})
         both = set(self.free) & set(self.fixed)
         if both:
             raise ValueError(f"parameter(s) both free and fixed: {', '.join(sorted(both))}")
@@ -163,6 +188,7 @@ def default_space(start: dict, dynamic: bool, free=None) -> ParameterSpace:
         free = [k for k in TKACHENKO_KEYS if k not in GAUGE_FIXED]
         if dynamic:
             free.append("f0")
+    free = [fit_key(k) for k in free]
     keys = ALL_KEYS if "f0" in start else TKACHENKO_KEYS
     fixed = {k: float(start[k]) for k in keys if k not in free}
     return ParameterSpace(tuple(free), fixed)

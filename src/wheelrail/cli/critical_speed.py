@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-import json
-from pathlib import Path
-
 from ._common import InputError, load_vehicle, positive
+
+__all__ = ["cmd_critical_speed", "register"]
+
 
 def register(subparsers):
     """Register ``wheelrail critical-speed VEHICLE --out DIR`` on the CLI's subparsers."""
@@ -47,12 +47,10 @@ def register(subparsers):
 
 
 def cmd_critical_speed(args) -> int:
-    import numpy as np
-
-    from ..jobs.critical_speed import (nonlinear_critical_speed, plot_bifurcation,
-                                       plot_stability_map, stability_map)
-    from ..plotting.figures import save
-    from .._util.files import atomic_write, json_safe
+    """Check the arguments, run :func:`wheelrail.jobs.critical_speed.run_critical_speed`,
+    print the outcome."""
+    from ..contact.geometry import ConicalWheel
+    from ..jobs.critical_speed import run_critical_speed
 
     if args.v_min >= args.v_max:
         raise InputError(f"--v-min, --v-max: need v-min < v-max (got {args.v_min:g} >= "
@@ -65,31 +63,13 @@ def cmd_critical_speed(args) -> int:
     if args.fixed_dt is not None and not args.fixed_dt < args.t_end:
         raise InputError("--fixed-dt: must be smaller than --t-end")
     model = load_vehicle(args.vehicle)
-    if args.map and not hasattr(model.geometry, "conicity"):
+    if args.map and not isinstance(model.geometry, ConicalWheel):
         raise InputError("--map: the vehicle's geometry has no conicity (profile geometry)")
     say = (lambda s: None) if args.quiet else (lambda s: print(s, flush=True))
-    try:
-        res = nonlinear_critical_speed(
-            model, v_max=args.v_max, v_min=args.v_min, n_speeds=args.n, t_end=args.t_end,
-            kick=args.kick, amplitude_threshold=args.threshold, window=args.window,
-            tol=args.tol, fixed_dt=args.fixed_dt, mode=args.mode, progress=say)
-    except ValueError as err:
-        raise InputError(str(err).splitlines()[0]) from None
-    figures = {"bifurcation.png": plot_bifurcation(res)}
-    summary = res.as_dict()
-    if args.map:
-        c0 = float(model.geometry.conicity)
-        conic = np.linspace(0.5 * c0, 2.0 * c0, 13)
-        smap = stability_map(model, np.linspace(args.v_min, args.v_max, 41), conic,
-                             mode=args.mode)
-        figures["stability_map.png"] = plot_stability_map(smap)
-        summary["stability_map"] = smap.as_dict()
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    atomic_write(out / "critical_speed.json",
-                 lambda fh: json.dump(json_safe(summary), fh, indent=2, allow_nan=False))
-    for name, fig in figures.items():
-        save(fig, out / name)
-    print(f"{model.name}: {res.message}")
-    print(f"wrote {out / 'critical_speed.json'}, " + ", ".join(str(out / n) for n in figures))
+    job = run_critical_speed(
+        model, args.out, v_min=args.v_min, v_max=args.v_max, n_speeds=args.n,
+        t_end=args.t_end, window=args.window, kick=args.kick, amplitude_threshold=args.threshold,
+        tol=args.tol, fixed_dt=args.fixed_dt, mode=args.mode, with_map=args.map, progress=say)
+    print(f"{model.name}: {job['result'].message}")
+    print("wrote " + ", ".join(str(p) for p in job["files"]))
     return 0

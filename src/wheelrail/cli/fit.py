@@ -6,23 +6,20 @@ import sys
 
 from ._common import InputError, count
 
+__all__ = ["cmd_fit", "register"]
+
+
 def cmd_fit(args) -> int:
-    from ..io.curves import CurveError
-    from ..jobs.fit import FitConfigError, load_fit_config, run_fit_config
-    from ..io.vehicle_file import VehicleFileError
+    """Check the arguments, run :func:`wheelrail.jobs.fit.run_fit_config`, print the outcome
+    (exit status 1 if the fit did not converge)."""
+    from ..jobs.fit import run_fit_config
 
     if not args.out.endswith(".toml"):
         raise InputError(f"--out: the fitted vehicle file must end in .toml (got {args.out})")
     if args.plot and not args.plot.lower().endswith((".png", ".pdf", ".svg")):
         raise InputError(f"--plot: expected a .png, .pdf or .svg path (got {args.plot})")
-    try:
-        cfg = load_fit_config(args.config)
-    except (FitConfigError, CurveError, VehicleFileError) as err:
-        raise InputError(str(err)) from None
-    if args.max_steps is not None:
-        cfg["max_steps"] = args.max_steps
-    rep = run_fit_config(cfg, args.out, method=args.method, plot=args.plot,
-                         progress=not args.quiet)
+    rep = run_fit_config(args.config, args.out, method=args.method, plot=args.plot,
+                         progress=not args.quiet, max_steps=args.max_steps)
     errs = ", ".join(
         f"{k}: {v.get('rms_percent_of_peak', v.get('rms_percent_of_signal_rms')):.2f} %"
         for k, v in rep["errors"].items()
@@ -42,14 +39,13 @@ def cmd_fit(args) -> int:
     return 0
 
 
-
 def register(sub) -> None:
     """Add this module's commands to the CLI's subparsers."""
     ft = sub.add_parser("fit", help="fit Tkachenko's coefficients and f0 to curves",
                         description="Fit the adhesion coefficients a_x...g_y, Ψ0 (and f0 with "
                                     "time histories) to adhesion curves and/or time histories "
-                                    "named in CONFIG.toml (see wheelrail.jobs.fit). Writes the "
-                                    "fitted vehicle file, OUT.report.json (errors, 95 % intervals, "
+                                    "named in CONFIG.toml (see wheelrail.io.fit_config). Writes "
+                                    "the fitted vehicle file, OUT.report.json (errors, 95 % intervals, "
                                     "singular values, correlations, undetermined combinations) "
                                     "and OUT.log.csv. Exit status 1 if the fit did not converge "
                                     "(its best point is still written).")

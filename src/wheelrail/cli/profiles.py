@@ -7,18 +7,21 @@ import sys
 
 from ._common import InputError, positive
 
+__all__ = ["AMPLITUDES_MM", "cmd_conicity", "cmd_profiles", "register"]
+
 def _pair_tables(args):
     """Contact tables of a wheel/rail profile pair named on the command line."""
+    from ..io.profile_files import load_profile
+    from ..profiles.profile import ProfileError, cant
     from ..profiles.tables import contact_tables
-    from ..profiles.profile import ProfileError, cant, load_profile
 
     try:
         wheel, rail = load_profile(args.wheel), load_profile(args.rail)
-    except ProfileError as err:
-        raise InputError(str(err)) from None
+    except ProfileError:
+        raise  # an InputError already (exit 2)
     except (FileNotFoundError, KeyError, ValueError) as err:
         raise InputError(f"WHEEL/RAIL: {err}") from None
-    if args.cant > 0 and not getattr(rail, "canted", False):
+    if args.cant > 0 and not rail.canted:
         rail = cant(rail, args.cant)
     half = args.taping_half if args.taping_half else (0.75 if args.gauge < 1.5 else 0.79)
     try:
@@ -40,18 +43,13 @@ AMPLITUDES_MM = [1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0, 4.5, 5.0, 5.5, 6.0]
 def cmd_conicity(args) -> int:
     import numpy as np
 
-    from ..profiles.conicity import ConicityInputError, format_csv, read_delta_r_csv
+    from ..io.delta_r import format_csv, read_delta_r_csv
 
     amps = np.asarray(AMPLITUDES_MM) * 1e-3
     if args.delta_r:
         if args.wheel or args.rail:
             raise InputError("--delta-r: give either --delta-r or --wheel/--rail, not both")
-        try:
-            y, dr = read_delta_r_csv(args.delta_r)
-        except ConicityInputError as err:
-            raise InputError(str(err)) from None
-        except OSError as err:
-            raise InputError(f"--delta-r: {args.delta_r}: {err.strerror}") from None
+        y, dr = read_delta_r_csv(args.delta_r)  # ConicityInputError: an InputError, exit 2
     elif args.wheel and args.rail:
         _, _, tab, _ = _pair_tables(args)
         y, dr = _delta_r_of(tab)
@@ -98,7 +96,7 @@ def cmd_profiles(args) -> int:
     inside = np.abs(y) < (onset if np.isfinite(onset) else np.inf)
     amps = np.asarray([a for a in AMPLITUDES_MM if a * 1e-3 <= np.max(np.abs(y[inside]))]) * 1e-3
     conic = _conicity_rows(y[inside], dr[inside], args.r0, amps, "B")
-    print(f"wheel {getattr(wheel, 'name', args.wheel)} on rail {getattr(rail, 'name', args.rail)}, "
+    print(f"wheel {wheel.name} on rail {rail.name}, "
           f"gauge {args.gauge * 1e3:.1f} mm, cant {args.cant:g}, taping lines ±{half * 1e3:.1f} mm")
     print(f"flange contact (two-point) from a shift of {onset * 1e3:.2f} mm"
           if np.isfinite(onset) else "no flange contact within the shift range")

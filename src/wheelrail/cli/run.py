@@ -8,6 +8,9 @@ import sys
 
 from ._common import InputError, count, load_vehicle, parse_init, positive
 
+__all__ = ["cmd_paper", "cmd_simulate", "cmd_stability", "register"]
+
+
 def cmd_simulate(args) -> int:
     model = load_vehicle(args.vehicle)
     init = parse_init(args.init, model)
@@ -97,15 +100,13 @@ def cmd_stability(args) -> int:
 def cmd_paper(args) -> int:
     from ..jobs.paper import format_table, run_paper
 
-    load_vehicle(args.vehicle)  # validate first
+    model = load_vehicle(args.vehicle)
     if args.t_end < 3.0:
         raise InputError(f"--t-end: must be >= 3 s for the paper job (got {args.t_end:g})")
-    summary = run_paper(args.out, vehicle=args.vehicle, t_end=args.t_end,
-                        progress=not args.quiet)
+    summary = run_paper(args.out, vehicle=model, t_end=args.t_end, progress=not args.quiet)
     print(format_table(summary))
     print(f"figures and summary.json written to {args.out}")
     return 0
-
 
 
 def register(sub) -> None:

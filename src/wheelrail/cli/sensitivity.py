@@ -4,14 +4,18 @@ from __future__ import annotations
 
 from ._common import InputError
 
+__all__ = ["cmd_sensitivity", "register"]
+
+
 def register(subparsers):
     """Register ``wheelrail sensitivity CONFIG.toml --out DIR`` on the CLI's subparsers."""
     s = subparsers.add_parser(
         "sensitivity", help="parameter sensitivities (elasticities) of a result",
         description="Derivatives of a scalar result (max_flange_force, yaw_amplitude, wavelength,"
                     " linear_critical_speed) with respect to every vehicle parameter (or those "
-                    "listed) in one reverse- or forward-mode pass, per the [sensitivity] table "
-                    "of CONFIG.toml (see wheelrail.jobs.sensitivity.load_sensitivity_config). Writes "
+                    "listed, by their vehicle-file keys) in one reverse- or forward-mode pass, "
+                    "per the [sensitivity] table of CONFIG.toml (docs/sensitivity_format.md). "
+                    "Writes "
                     "DIR/sensitivity.csv (ranked by |elasticity|), DIR/sensitivity.json and "
                     "DIR/elasticities.png (top 20).")
     s.add_argument("config", metavar="CONFIG.toml")
@@ -23,15 +27,14 @@ def register(subparsers):
 
 
 def cmd_sensitivity(args) -> int:
-    from ..jobs.sensitivity import (SensitivityConfigError, load_sensitivity_config,
-                                    run_sensitivity_config)
+    """``wheelrail sensitivity``: bad configuration → :class:`wheelrail.InputError` (one line,
+    exit 2, before anything is compiled); a result that is not finite → SolveError (exit 1)."""
+    from ..io.sensitivity_config import load_sensitivity_config
+    from ..jobs.sensitivity import run_sensitivity_config
 
     if args.top is not None and args.top < 1:
         raise InputError(f"--top: must be >= 1 (got {args.top})")
-    try:
-        cfg = load_sensitivity_config(args.config)
-    except SensitivityConfigError as err:
-        raise InputError(str(err)) from None
+    cfg = load_sensitivity_config(args.config)
     if args.top is not None:
         cfg["top"] = args.top
     try:

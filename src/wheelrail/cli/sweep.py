@@ -6,12 +6,15 @@ from pathlib import Path
 
 from ._common import InputError
 
+__all__ = ["cmd_sweep", "register"]
+
+
 def register(subparsers):
     """Register ``wheelrail sweep CONFIG.toml --out DIR [--quiet]`` on the CLI's subparsers."""
     sw = subparsers.add_parser(
         "sweep", help="parameter sweep (speeds x vehicle parameters) from a TOML file",
-        description="Run a vehicle over a grid of speeds and vehicle parameters (dotted paths "
-                    "such as flange.f0, geometry.conicity, primary.k_y[0]) described in "
+        description="Run a vehicle over a grid of speeds and vehicle parameters (vehicle-file "
+                    "keys such as flange.f0, geometry.conicity, primary.k_y[0]) described in "
                     "CONFIG.toml (docs/sweep_format.md), batched with vmap, chunked to a "
                     "memory limit, locally or on Dask. Writes DIR/sweep.csv (one row per "
                     "point), DIR/sweep.json (config, timings, steps, table) and DIR/sweep.png.")
@@ -24,18 +27,16 @@ def register(subparsers):
 
 def cmd_sweep(args) -> int:
     """``wheelrail sweep``: bad configuration → :class:`wheelrail.InputError` (one line,
-    exit 2); every point failed → SolveError (exit 1); nothing is written half-way."""
-    from ..jobs.sweep import _plan_config, load_sweep_config, run_sweep_config
+    exit 2, every check before anything runs); every point failed → SolveError (exit 1);
+    nothing is written half-way."""
+    from ..io.sweep_config import load_sweep_config
+    from ..jobs.sweep import run_sweep_config
 
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise InputError(f"--out: {out} exists and is not a folder")
-    try:
-        cfg = load_sweep_config(args.config)
-        plan = _plan_config(cfg, not args.quiet)  # every check, before anything runs
-    except ValueError as err:
-        raise InputError(str(err)) from None
-    res = run_sweep_config(cfg, out, progress=not args.quiet, plan=plan)
+    cfg = load_sweep_config(args.config)
+    res = run_sweep_config(cfg, out, progress=not args.quiet)
     inf = res.info
     print(f"{res.n_points} points in {inf['n_chunks']} chunks of {inf['chunk_size']} "
           f"({inf['backend']}): {inf['wall_s']:.1f} s wall, compile {inf['compile_s']:.1f} s, "

@@ -4,21 +4,22 @@ from __future__ import annotations
 
 from ._common import InputError, load_vehicle, positive
 
+__all__ = ["cmd_turnout", "register"]
+
+
 def cmd_turnout(args) -> int:
-    from ..jobs.turnout import default_turnout_track, run_turnout
+    """Load the vehicle and the track, run :func:`wheelrail.jobs.turnout.run_turnout`, print
+    the phases and the peak forces."""
+    from ..jobs.turnout import run_turnout
 
     model = load_vehicle(args.vehicle)
+    track = None  # the job's default scenario
     if args.track:
-        from ..io.track_file import TrackFileError, load_track
+        from ..io.track_file import load_track
 
-        try:
-            track = load_track(args.track)
-        except TrackFileError as err:
-            raise InputError(str(err)) from None
+        track = load_track(args.track)  # a TrackFileError is an InputError: one line, exit 2
         if track.turnout is None:
             raise InputError(f"--track: {args.track}: the track has no [turnout] section")
-    else:
-        track = default_turnout_track()
     met = run_turnout(model, args.speed, out=args.out, track=track)
     w = met["wheelsets"][0]
     roman = {1: "I", 2: "II", 3: "III"}
@@ -33,7 +34,6 @@ def cmd_turnout(args) -> int:
     if args.out:
         print(f"wrote {args.out}/turnout_{args.speed:g}ms.csv, .json and .png")
     return 0
-
 
 
 def register(sub) -> None:

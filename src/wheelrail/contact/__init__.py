@@ -11,6 +11,12 @@
 Imports only ``wheelrail._util``.
 """
 
+from .smooth import smooth_abs as smooth_abs
+from .smooth import smooth_sign as smooth_sign
+from .smooth import smooth_pos as smooth_pos
+from .smooth import onset_ramp as onset_ramp
+from .base import AbstractCreepLaw as AbstractCreepLaw
+from .base import AbstractContactGeometry as AbstractContactGeometry
 from .creep import TkachenkoLaw as TkachenkoLaw
 from .creep import tkachenko_k as tkachenko_k
 from .creep import tread_creepages as tread_creepages
@@ -19,6 +25,9 @@ from .flange import flange_sliding_velocity as flange_sliding_velocity
 from .flange import flange_forces as flange_forces
 from .geometry import ConicalWheel as ConicalWheel
 from .geometry import SIDE as SIDE
+from .wheelset import WheelContact as WheelContact
+from .wheelset import wheelset_contact as wheelset_contact
+from .wheelset import CONTACT_FIELDS as CONTACT_FIELDS
 from .hertz import KALKER_TABLE_E3 as KALKER_TABLE_E3
 from .hertz import KalkerLinear as KalkerLinear
 from .hertz import hertz_ellipse as hertz_ellipse
@@ -32,9 +41,3 @@ from .polach import POLACH_DRY as POLACH_DRY
 from .polach import POLACH_WET as POLACH_WET
 from .polach import PolachLaw as PolachLaw
 from .polach import adhesion_curve as adhesion_curve
-from .smooth import smooth_abs as smooth_abs
-from .smooth import smooth_sign as smooth_sign
-from .smooth import smooth_pos as smooth_pos
-from .smooth import onset_ramp as onset_ramp
-from .wheelset import WheelContact as WheelContact
-from .wheelset import wheelset_contact as wheelset_contact

@@ -16,9 +16,9 @@ smooth ``|·|`` (:func:`wheelrail.contact.smooth.smooth_abs`) so that value and 
 
 from __future__ import annotations
 
-import equinox as eqx
 import jax.numpy as jnp
 
+from .base import AbstractCreepLaw
 from .smooth import smooth_abs
 
 __all__ = ["TkachenkoLaw", "tkachenko_k", "tread_creepages"]
@@ -32,7 +32,7 @@ def tkachenko_k(eps, a, b, c, d, e, g):
     return eps / (a * eps * eps + b * ae + c) * d / (e + ae**g)
 
 
-class TkachenkoLaw(eqx.Module):
+class TkachenkoLaw(AbstractCreepLaw):
     r"""Tkachenko's adhesion law with its twelve empirical coefficients and Ψ0, eqs. (1)–(3).
 
     ``S_x = −N Ψ0 k_x(ε_x)``, ``S_y = −N Ψ0 k_y(ε_y)`` (eq. 1). Coefficients are dimensionless
@@ -69,6 +69,11 @@ class TkachenkoLaw(eqx.Module):
     def slopes(self):
         """Initial slopes ``(dk_x/dε, dk_y/dε)`` at zero creepage: ``d/(c e)``."""
         return self.dx / (self.cx * self.ex), self.dy / (self.cy * self.ey)
+
+    def creep_stiffness(self, normal):
+        """Force per unit creepage at zero creepage, ``N Ψ0 dk/dε`` [N] (eq. 1)."""
+        kx, ky = self.slopes()
+        return normal * self.psi0 * kx, normal * self.psi0 * ky
 
 
 def tread_creepages(speed, psi, vy_rel, vpsi, omega, radius, y_contact):

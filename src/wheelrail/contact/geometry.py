@@ -12,13 +12,15 @@ track (positive to the left):
 
 :class:`ConicalWheel` is the stand-in of the core model: a coned tread of conicity ``γ`` and a
 flange of angle ``γ2`` that meets the rail's gauge face after the flange clearance ``δ0``.
-A profile-based geometry (later issue) implements the same two methods.
+The profile-based :class:`~wheelrail.profiles.tables.ProfileGeometry` implements the same
+interface, :class:`~wheelrail.contact.base.AbstractContactGeometry`.
 """
 
 from __future__ import annotations
 
-import equinox as eqx
 import jax.numpy as jnp
+
+from .base import AbstractContactGeometry
 
 __all__ = ["ConicalWheel", "SIDE"]
 
@@ -26,7 +28,7 @@ __all__ = ["ConicalWheel", "SIDE"]
 SIDE = jnp.array([-1.0, 1.0])
 
 
-class ConicalWheel(eqx.Module):
+class ConicalWheel(AbstractContactGeometry):
     """Conical tread with a flange (SI units).
 
     r0: nominal rolling radius [m]; b: half the distance between the tread contact circles

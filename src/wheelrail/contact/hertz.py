@@ -58,6 +58,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .base import AbstractCreepLaw
 from .creep import TkachenkoLaw
 
 __all__ = [
@@ -413,7 +414,7 @@ def _tanh_over_x_sq(q):
     return jnp.where(small, 1.0 - q / 3.0 + 2.0 * q * q / 15.0, jnp.tanh(r) / r)
 
 
-class KalkerLinear(eqx.Module):
+class KalkerLinear(AbstractCreepLaw):
     r"""Kalker's linear creep law: ``S_x = −f11 ε_x``, ``S_y = −f22 ε_y`` (spin ``f23`` is carried
     for completeness; the present dynamics has no spin creepage).
 
@@ -448,6 +449,11 @@ class KalkerLinear(eqx.Module):
 
         (For :class:`TkachenkoLaw`, ``slopes()`` is the dimensionless ``dk/dε``; its force
         slope is ``N Ψ0 dk/dε``.)"""
+        return self.f11, self.f22
+
+    def creep_stiffness(self, normal):
+        """``(f11, f22)`` [N]: the linear law's slopes do not depend on the load here (they
+        were computed from the Hertz ellipse of the static wheel load)."""
         return self.f11, self.f22
 
 

@@ -63,6 +63,8 @@ from __future__ import annotations
 import equinox as eqx
 import jax.numpy as jnp
 
+from .base import AbstractCreepLaw
+
 from .hertz import hertz_ellipse, kalker_coefficients, relative_curvatures
 
 __all__ = ["POLACH_DRY", "POLACH_WET", "PolachLaw", "adhesion_curve"]
@@ -87,7 +89,7 @@ def _arctan_over_x(x2):
     return jnp.where(small, 1.0 - x2 / 3.0 + x2 * x2 / 5.0, jnp.arctan(xs) / xs)
 
 
-class PolachLaw(eqx.Module):
+class PolachLaw(AbstractCreepLaw):
     r"""Polach's (2005) creep-force law; see the module docstring for the equations.
 
     Fields (SI, stored as float arrays): ``k_a``, ``k_s`` reduction factors in the areas of
@@ -174,6 +176,12 @@ class PolachLaw(eqx.Module):
         ``(kA + kS)/2 · G a_ref b_ref · (c11, c22)``."""
         f = 0.5 * (self.k_a + self.k_s) * self.G * self.a_ref * self.b_ref
         return f * self.c11, f * self.c22
+
+    def creep_stiffness(self, normal):
+        """:meth:`slopes` at the load ``normal`` [N]: the ellipse area a·b grows as N^(2/3)."""
+        fx, fy = self.slopes()
+        r = jnp.cbrt(jnp.asarray(normal, dtype=float) / self.q_ref) ** 2
+        return fx * r, fy * r
 
 
 def adhesion_curve(law: PolachLaw, creepage, direction="x", speed=None, normal=None):

@@ -5,19 +5,38 @@ Imports ``contact``, ``track`` and ``_util``; never ``profiles`` (they meet only
 contact-geometry interface).
 """
 
+from .initial import LEADING_STATES as LEADING_STATES
+from .initial import lateral_kick as lateral_kick
+from .parameters import FIELDS as FIELDS
+from .parameters import Parameter as Parameter
+from .parameters import ParameterError as ParameterError
+from .parameters import ParameterVector as ParameterVector
+from .parameters import get_parameter as get_parameter
+from .parameters import parameter_names as parameter_names
+from .parameters import parameter_table as parameter_table
+from .parameters import resolve as resolve
+from .parameters import set_parameter as set_parameter
+from .parameters import si_unit as si_unit
+from .parameters import with_parameters as with_parameters
 from .simulation import simulate as simulate
 from .simulation import solve as solve
 from .simulation import Solution as Solution
 from .simulation import make_solver as make_solver
+from .simulation import make_adjoint as make_adjoint
 from .simulation import choose_solver as choose_solver
+from .simulation import postprocess as postprocess
+from .simulation import result_message as result_message
 from .simulation import STIFF_SPEED as STIFF_SPEED
 from .stability import BOGIE_MODE_RATIO as BOGIE_MODE_RATIO
 from .stability import CriticalSpeed as CriticalSpeed
 from .stability import carbody_ratio as carbody_ratio
 from .stability import critical_speed as critical_speed
 from .stability import eigenvalues as eigenvalues
+from .stability import check_mode as check_mode
 from .stability import equilibrium as equilibrium
+from .stability import gear_lateral_indices as gear_lateral_indices
 from .stability import jacobian as jacobian
+from .stability import oscillatory_growth as oscillatory_growth
 from .vehicle import Bodies as Bodies
 from .vehicle import Suspension as Suspension
 from .vehicle import Wheelsets as Wheelsets

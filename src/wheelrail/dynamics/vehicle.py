@@ -41,9 +41,8 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 from ..contact.wheelset import WheelContact, wheelset_contact
-from ..contact.creep import TkachenkoLaw
+from ..contact.base import AbstractContactGeometry, AbstractCreepLaw
 from ..contact.flange import FlangeContact
-from ..contact.geometry import ConicalWheel
 
 __all__ = [
     "Bodies",
@@ -153,8 +152,8 @@ class VehicleModel(eqx.Module):
     bogies: Bodies
     secondary: Suspension
     carbody: Bodies
-    geometry: ConicalWheel
-    creep: TkachenkoLaw
+    geometry: AbstractContactGeometry
+    creep: AbstractCreepLaw
     flange: FlangeContact
     traction: Traction
     wheelset_parent: tuple = eqx.field(static=True)

@@ -23,18 +23,15 @@ metadata key, and says what is wrong. Pure numpy, no JAX.
 
 from __future__ import annotations
 
-from .._util.errors import InputError
-
-import csv
 import math
 import re
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
-from .._util.files import atomic_write
-from .._util.units import UnitError, parse_quantity
+from .._util.errors import InputError
+from .._util.units import UNITS
+from .fields import metadata_lines, one_line, read_csv_table, write_csv_table
 
 __all__ = [  # noqa: RUF022  (the order of the brief: errors, results, readers, writers)
     "CurveError",
@@ -51,13 +48,14 @@ MIN_POINTS = 2
 #: number format of the writers (round trip exact to ~1e-12 relative).
 NUMBER_FORMAT = "%.12g"
 
-#: dimension -> {lower-cased unit suffix: (spelling, factor to SI)}
+#: dimension -> {lower-cased unit suffix: (spelling, factor to SI)}; the factors are those
+#: of :data:`wheelrail._util.units.UNITS`.
 SIGNAL_UNITS: dict[str, dict[str, tuple[str, float]]] = {
-    "length": {"m": ("m", 1.0), "mm": ("mm", 1e-3)},
-    "angle": {"rad": ("rad", 1.0), "mrad": ("mrad", 1e-3)},
-    "force": {"n": ("N", 1.0), "kn": ("kN", 1e3)},
+    dim: {u.lower(): (u, UNITS[dim][u.lower()]) for u in spelled}
+    for dim, spelled in {"length": ("m", "mm"), "angle": ("rad", "mrad"),
+                         "force": ("N", "kN")}.items()
 }
-TIME_UNITS: dict[str, tuple[str, float]] = {"s": ("s", 1.0), "ms": ("ms", 1e-3)}
+TIME_UNITS: dict[str, tuple[str, float]] = {u: (u, UNITS["time"][u]) for u in ("s", "ms")}
 #: default units of :func:`write_time_history`
 DEFAULT_UNITS = {"time": "s", "length": "mm", "angle": "mrad", "force": "kN"}
 
@@ -70,12 +68,8 @@ WHEEL_FIELDS = {
 }
 _BODY_RE = re.compile(r"(?:ws|bogie)[1-9][0-9]*|carbody")
 _WHEEL_RE = re.compile(r"ws[1-9][0-9]*\.w[12]")
-_NUMBER_RE = re.compile(r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
-_NONFINITE_RE = re.compile(r"[+-]?(?:nan|inf|infinity)", re.IGNORECASE)
-_NUMBER_UNIT_RE = re.compile(
-    r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?\s*[A-Za-zµ%°][A-Za-z0-9/%°µ·^*² ]*")
-_KEY_RE = re.compile(r"[A-Za-z][A-Za-z0-9_.\-]*")
-_META_RE = re.compile(r"([A-Za-z][A-Za-z0-9_.\-]*)\s*:(?:\s+(.*))?")
+#: the hint of a cell with a unit in a column without its own
+_COLUMNS_HINT = "see the column names in docs/curve_format.md"
 
 ADHESION_COLUMNS = ("direction", "creepage", "creepage_percent", "adhesion", "force_kN",
                     "force_N", "weight")
@@ -153,156 +147,8 @@ class TimeHistory:
 
 
 # --------------------------------------------------------------------------------------------
-# reading: the common table
+# reading (the table itself: wheelrail.io.fields.read_csv_table)
 # --------------------------------------------------------------------------------------------
-
-
-@dataclass
-class _Table:
-    name: str
-    meta: dict
-    meta_line: dict
-    header: list
-    header_line: int
-    rows: list  # (line, [cells])
-
-    def fail(self, msg: str, line: int | None = None, column: str | None = None, key=None):
-        where = [self.name]
-        if line is not None:
-            where.append(f"line {line}")
-        if column is not None:
-            where.append(f"column '{column}'")
-        if key is not None:
-            where.append(f"metadata '{key}'")
-        head = where[0] + (": " + ", ".join(where[1:]) if len(where) > 1 else "")
-        raise CurveError(_one_line(f"{head}: {msg}"))
-
-
-def _one_line(text: str) -> str:
-    return " ".join(str(text).splitlines())
-
-
-def _read_table(path, kind: str) -> _Table:
-    name = _one_line(str(path))
-    p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8-sig")
-    except FileNotFoundError:
-        raise CurveError(f"{name}: file not found") from None
-    except IsADirectoryError:
-        raise CurveError(f"{name}: is a folder, not a {kind} file") from None
-    except UnicodeDecodeError:
-        raise CurveError(f"{name}: not UTF-8 text") from None
-    except OSError as exc:
-        raise CurveError(_one_line(f"{name}: cannot open: {exc.strerror or exc}")) from None
-    lines = text.splitlines()
-    table = _Table(name, {}, {}, [], 0, [])
-    if not any(ln.strip() for ln in lines):
-        table.fail(f"empty file (expected a {kind}: '# key: value' lines, a header row, data)")
-    i = 0
-    while i < len(lines):
-        raw = lines[i].strip()
-        lineno = i + 1
-        if not raw:
-            i += 1
-            continue
-        if not raw.startswith("#"):
-            break
-        _metadata_line(table, raw[1:].strip(), lineno)
-        i += 1
-    if i == len(lines):
-        table.fail(f"no header row (only metadata lines; expected a {kind} header and data)")
-    table.header_line = i + 1
-    header = _split(table, lines[i], i + 1)
-    names = [c.strip() for c in header]
-    numeric = [n for n in names if _NUMBER_RE.fullmatch(n)]
-    if numeric:
-        table.fail(f"missing header row? column name {numeric[0]!r} is a number (the first "
-                   f"line after the metadata must name the columns of the {kind})", line=i + 1)
-    for k, n in enumerate(names):
-        if not n:
-            table.fail(f"empty column name at position {k + 1} (header is: {','.join(names)})",
-                       line=i + 1)
-    seen: dict[str, int] = {}
-    for k, n in enumerate(names):
-        if n in seen:
-            table.fail(f"duplicate column '{n}' (positions {seen[n] + 1} and {k + 1})", line=i + 1)
-        seen[n] = k
-    table.header = names
-    for j in range(i + 1, len(lines)):
-        raw = lines[j].strip()
-        if not raw:
-            continue
-        if raw.startswith("#"):
-            table.fail("comment/metadata lines must come before the header row", line=j + 1)
-        cells = [c.strip() for c in _split(table, lines[j], j + 1)]
-        if len(cells) != len(names):
-            table.fail(f"row has {len(cells)} field(s) but the header has {len(names)} "
-                       f"({','.join(names)})", line=j + 1)
-        table.rows.append((j + 1, cells))
-    return table
-
-
-def _split(table: _Table, line: str, lineno: int) -> list[str]:
-    try:
-        return next(csv.reader([line], strict=True))
-    except csv.Error as exc:
-        table.fail(f"unreadable CSV ({exc})", line=lineno)
-
-
-def _metadata_line(table: _Table, body: str, lineno: int) -> None:
-    match = _META_RE.fullmatch(body)
-    if match:
-        key = match.group(1).lower()
-        value = (match.group(2) or "").strip()
-        if key == "comment":
-            _add_comment(table.meta, value)
-            return
-        if key in table.meta:
-            table.fail(f"given twice (lines {table.meta_line[key]} and {lineno})", line=lineno,
-                       key=key)
-        table.meta[key] = value
-        table.meta_line[key] = lineno
-    elif body:
-        _add_comment(table.meta, body)
-
-
-def _add_comment(meta: dict, text: str) -> None:
-    meta["comment"] = f"{meta['comment']}\n{text}" if "comment" in meta else text
-
-
-def _number(table: _Table, cell: str, line: int, column: str, hint: str = "",
-            nan_hint: str = "") -> float:
-    if _NUMBER_RE.fullmatch(cell):
-        v = float(cell)
-        if not math.isfinite(v):
-            table.fail(f"number too large ({cell[:20]})", line=line, column=column)
-        return v
-    if not cell:
-        table.fail("missing value", line=line, column=column)
-    if _NONFINITE_RE.fullmatch(cell):
-        what = "NaN" if "nan" in cell.lower() else "infinite value"
-        table.fail(f"{what} ({cell}): every cell must be a finite number"
-                   + nan_hint,
-                   line=line, column=column)
-    if _NUMBER_UNIT_RE.fullmatch(cell):
-        table.fail(f"{cell!r} is not a plain number; units belong in the header "
-                   f"({hint or 'see the column names in docs/curve_format.md'})",
-                   line=line, column=column)
-    table.fail(f"{cell!r} is not a plain number", line=line, column=column)
-
-
-def _column(table: _Table, col: str, hint: str = "", nan_hint: str = ""
-            ) -> tuple[np.ndarray, list[int]]:
-    j = table.header.index(col)
-    vals = [_number(table, cells[j], line, col, hint, nan_hint) for line, cells in table.rows]
-    return np.asarray(vals, dtype=float), [line for line, _ in table.rows]
-
-
-def _need_points(table: _Table, n: int, what: str) -> None:
-    if n < MIN_POINTS:
-        last = table.rows[-1][0] if table.rows else table.header_line
-        table.fail(f"{what} has {n} data row(s); at least {MIN_POINTS} are needed", line=last)
 
 
 def _split_unit(col: str) -> tuple[str, str | None]:
@@ -322,7 +168,7 @@ def load_adhesion_curve(path) -> AdhesionCurve:
     ``force_kN``/``force_N`` (then ``# wheel_load: ...`` is required), optional ``weight``.
     Raises :class:`CurveError` (one line) for anything that cannot be used.
     """
-    tab = _read_table(path, "adhesion curve")
+    tab = read_csv_table(path, "adhesion curve", error=CurveError)
     hl = tab.header_line
     found = ",".join(tab.header)
     creep_cols, force_cols, adh_cols = [], [], []
@@ -360,7 +206,7 @@ def load_adhesion_curve(path) -> AdhesionCurve:
     if len(given) > 1:
         tab.fail(f"mixed units: the tangential force is given twice ({' and '.join(given)}); "
                  "give one of adhesion, force_kN, force_N", line=hl)
-    _need_points(tab, len(tab.rows), "the curve")
+    tab.need_rows(MIN_POINTS, "the curve")
 
     # direction
     jd = tab.header.index("direction")
@@ -376,7 +222,7 @@ def load_adhesion_curve(path) -> AdhesionCurve:
     # creepage
     ccol = creep_cols[0]
     percent = ccol != "creepage"
-    creepage, lines = _column(tab, ccol, "creepage_percent for %" if not percent else
+    creepage, lines = tab.column(ccol, "creepage_percent for %" if not percent else
                               "the column is in %")
     if percent:
         creepage = creepage * 1e-2
@@ -389,19 +235,19 @@ def load_adhesion_curve(path) -> AdhesionCurve:
     # adhesion
     acol = given[0]
     if acol == "adhesion":
-        adhesion, _ = _column(tab, acol, "adhesion is dimensionless")
+        adhesion, _ = tab.column(acol, "adhesion is dimensionless")
     else:
         unit = SIGNAL_UNITS["force"][_split_unit(acol)[1].lower()]
-        force, _ = _column(tab, acol, f"the column is in {unit[0]}")
+        force, _ = tab.column(acol, f"the column is in {unit[0]}")
         if "wheel_load" not in tab.meta:
             tab.fail(f"column '{acol}' needs the wheel load: add a line '# wheel_load: 113 kN'",
                      key="wheel_load")
-        q = _quantity(tab, "wheel_load", "force")
+        q = tab.meta_quantity("wheel_load", "force")
         adhesion = force * unit[1] / q
 
     # weight
     if "weight" in tab.header:
-        weight, lines = _column(tab, "weight")
+        weight, lines = tab.column("weight", _COLUMNS_HINT)
         for w, line in zip(weight, lines):
             if w < 0:
                 tab.fail(f"negative weight {w:g} (weights must be >= 0)", line=line,
@@ -421,20 +267,6 @@ def load_adhesion_curve(path) -> AdhesionCurve:
         if not np.any(weight[sel] > 0):
             tab.fail(f"every weight of direction {d} is 0", column="weight")
     return AdhesionCurve(direction, creepage, adhesion, weight, dict(tab.meta), tab.name)
-
-
-def _quantity(tab: _Table, key: str, dim: str) -> float:
-    raw = tab.meta[key]
-    line = tab.meta_line.get(key)
-    try:  # a bare number is SI, as in the vehicle file
-        val = parse_quantity(float(raw) if _NUMBER_RE.fullmatch(raw) else raw, dim)
-    except UnitError as err:
-        tab.fail(str(err), line=line, key=key)
-    if not math.isfinite(val):
-        tab.fail(f"must be a finite number (got {raw!r})", line=line, key=key)
-    if not val > 0:
-        tab.fail(f"must be > 0 (got {raw!r})", line=line, key=key)
-    return val
 
 
 # --------------------------------------------------------------------------------------------
@@ -462,7 +294,7 @@ def load_time_history(path) -> TimeHistory:
     ``<signal>_weight`` columns and a ``mask`` column (1 use, 0 ignore). Raises
     :class:`CurveError` (one line) for anything that cannot be used.
     """
-    tab = _read_table(path, "time history")
+    tab = read_csv_table(path, "time history", error=CurveError)
     hl = tab.header_line
     found = ",".join(tab.header)
     time_cols: list[str] = []
@@ -529,13 +361,13 @@ def load_time_history(path) -> TimeHistory:
     # speed
     if "speed" not in tab.meta:
         tab.fail("missing: add a line '# speed: 30 m/s' (the running speed, > 0)", key="speed")
-    speed = _quantity(tab, "speed", "speed")
+    speed = tab.meta_quantity("speed", "speed")
 
-    _need_points(tab, len(tab.rows), "the time history")
+    tab.need_rows(MIN_POINTS, "the time history")
 
     tcol = time_cols[0]
     tunit = TIME_UNITS[_split_unit(tcol)[1].lower()]
-    t, lines = _column(tab, tcol, f"the column is in {tunit[0]}")
+    t, lines = tab.column(tcol, f"the column is in {tunit[0]}")
     t = t * tunit[1]
     for k in range(1, t.size):
         if not t[k] > t[k - 1]:
@@ -546,14 +378,14 @@ def load_time_history(path) -> TimeHistory:
     signals, weights, units = {}, {}, {"t": tunit[0]}
     for sig, (col,) in sig_cols.items():
         spelled, factor = SIGNAL_UNITS[_signal_dimension(sig)][_split_unit(col)[1].lower()]
-        vals, _ = _column(tab, col, f"the column is in {spelled}",
+        vals, _ = tab.column(col, f"the column is in {spelled}",
                           " (write any number and set mask = 0 to ignore a sample)")
         signals[sig] = vals * factor
         units[sig] = spelled
     for sig in signals:
         if sig in weight_cols:
             col = weight_cols[sig]
-            w, lines = _column(tab, col, "weights are dimensionless")
+            w, lines = tab.column(col, "weights are dimensionless")
             for v, line in zip(w, lines):
                 if v < 0:
                     tab.fail(f"negative weight {v:g} (weights must be >= 0)", line=line,
@@ -563,7 +395,7 @@ def load_time_history(path) -> TimeHistory:
             weights[sig] = np.ones_like(t)
 
     if "mask" in tab.header:
-        m, lines = _column(tab, "mask", "mask is 1 (use) or 0 (ignore)")
+        m, lines = tab.column("mask", "mask is 1 (use) or 0 (ignore)")
         for v, line in zip(m, lines):
             if v not in (0.0, 1.0):
                 tab.fail(f"mask must be 1 (use) or 0 (ignore) (got {v:g})", line=line,
@@ -583,28 +415,6 @@ def load_time_history(path) -> TimeHistory:
 
 def _fmt(v: float) -> str:
     return NUMBER_FORMAT % v
-
-
-def _meta_lines(meta: dict | None, name: str, drop=()) -> list[str]:
-    out = []
-    comment = None
-    for key, value in (meta or {}).items():
-        k = str(key).strip().lower()
-        if not _KEY_RE.fullmatch(k):
-            raise CurveError(f"{name}: metadata key {key!r}: must start with a letter and hold "
-                             "only letters, digits, '_', '.', '-'")
-        if k in drop:
-            continue
-        if k == "comment":
-            comment = str(value)
-            continue
-        v = str(value)
-        if "\n" in v or "\r" in v:
-            raise CurveError(f"{name}: metadata '{k}': value must be one line")
-        out.append(f"# {k}: {v.strip()}")
-    if comment is not None:
-        out.extend(f"# comment: {ln.strip()}" for ln in comment.splitlines())
-    return out
 
 
 def _array(name: str, what: str, values, n: int | None = None) -> np.ndarray:
@@ -628,7 +438,7 @@ def write_adhesion_curve(path, direction, creepage, adhesion, weight=None, meta=
     (a ``weight`` column is written only when given); ``meta`` written as ``# key: value``.
     Written atomically (``results.atomic_write``).
     """
-    name = _one_line(str(path))
+    name = one_line(path)
     c = _array(name, "creepage", creepage)
     a = _array(name, "adhesion", adhesion, c.size)
     if isinstance(direction, str):
@@ -646,21 +456,11 @@ def write_adhesion_curve(path, direction, creepage, adhesion, weight=None, meta=
     w = None if weight is None else _array(name, "weight", weight, c.size)
     if w is not None and np.any(w < 0):
         raise CurveError(f"{name}: weight: negative value at index {int(np.argmax(w < 0))}")
-    head = _meta_lines(meta, name)
+    head = metadata_lines(meta, name, error=CurveError)
     cols = ["direction", "creepage", "adhesion"] + (["weight"] if w is not None else [])
-
-    def _write(fh):
-        for ln in head:
-            fh.write(ln + "\n")
-        wr = csv.writer(fh, lineterminator="\n")
-        wr.writerow(cols)
-        for k in range(c.size):
-            row = [d[k], _fmt(c[k]), _fmt(a[k])]
-            if w is not None:
-                row.append(_fmt(w[k]))
-            wr.writerow(row)
-
-    atomic_write(path, _write)
+    rows = ([d[k], _fmt(c[k]), _fmt(a[k])] + ([_fmt(w[k])] if w is not None else [])
+            for k in range(c.size))
+    write_csv_table(path, head, cols, rows)
 
 
 def _unit_of(name: str, sig: str, dim: str, units: dict) -> tuple[str, float]:
@@ -685,7 +485,7 @@ def write_time_history(path, t, signals: dict, speed: float, units: dict | None 
     ``<signal>_weight``); ``mask``: bool/0-1 per sample (written as a ``mask`` column).
     Written atomically (``results.atomic_write``).
     """
-    name = _one_line(str(path))
+    name = one_line(path)
     units = dict(units or {})
     tt = _array(name, "t", t)
     if tt.size < MIN_POINTS:
@@ -745,17 +545,8 @@ def write_time_history(path, t, signals: dict, speed: float, units: dict | None 
             raise CurveError(f"{name}: mask: values must be 1 (use) / 0 (ignore) or booleans")
         m = m.astype(bool)
         cols.append("mask")
-    head = [f"# speed: {_fmt(v)} m/s"] + _meta_lines(meta, name, drop=("speed",))
-
-    def _write(fh):
-        for ln in head:
-            fh.write(ln + "\n")
-        wr = csv.writer(fh, lineterminator="\n")
-        wr.writerow(cols)
-        for k in range(tt.size):
-            row = [_fmt(col[k]) for col in data]
-            if m is not None:
-                row.append("1" if m[k] else "0")
-            wr.writerow(row)
-
-    atomic_write(path, _write)
+    head = [f"# speed: {_fmt(v)} m/s"] + metadata_lines(meta, name, error=CurveError,
+                                                          drop=("speed",))
+    rows = ([_fmt(col[k]) for col in data] + (["1" if m[k] else "0"] if m is not None else [])
+            for k in range(tt.size))
+    write_csv_table(path, head, cols, rows)

@@ -1,26 +1,37 @@
-"""Reading the project's TOML input files with one-line errors (configuration files of
-``wheelrail fit``, ``sweep`` and ``sensitivity``)."""
+"""Reading the project's TOML input files with one-line errors: the vehicle and track files
+and the configuration files of ``wheelrail fit``, ``sweep`` and ``sensitivity``."""
 
 from __future__ import annotations
 
 import tomllib
 from pathlib import Path
 
-__all__ = ["read_toml", "read_section"]
+from .fields import check_keys, one_line, read_text
+
+__all__ = ["read_toml", "read_section", "load_document"]
 
 
-def read_toml(path, error: type[Exception]) -> dict:
-    """The parsed TOML document at ``path``; a missing file, a folder or invalid TOML raise
-    ``error`` with one line naming the file."""
-    path = Path(path)
+def read_toml(path, error: type[Exception], what: str = "a TOML file") -> dict:
+    """The parsed TOML document at ``path``; a file that cannot be read
+    (:func:`~wheelrail.io.fields.read_text`; ``what`` names the file expected) or invalid TOML
+    raise ``error`` with one line naming the file."""
+    text = read_text(path, what, error=error)
     try:
-        return tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise error(f"{path}: no such file") from None
-    except IsADirectoryError:
-        raise error(f"{path}: is a folder, expected a TOML file") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
-        raise error(f"{path}: not valid TOML ({str(err).splitlines()[0]})") from None
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise error(one_line(f"{path}: not valid TOML ({str(err).splitlines()[0]})")) from None
+
+
+def load_document(path, from_dict, error: type[Exception], what: str = "a TOML file"):
+    """``from_dict(document, base_dir=<the file's folder>)`` of the TOML file at ``path``
+    (:func:`read_toml`); an ``error`` raised while building is prefixed with the file's
+    name."""
+    path = Path(path)
+    doc = read_toml(path, error, what)
+    try:
+        return from_dict(doc, base_dir=path.parent)
+    except error as err:
+        raise error(f"{path.name}: {err}") from None
 
 
 def read_section(path, section: str, keys, error: type[Exception]) -> dict:
@@ -35,8 +46,5 @@ def read_section(path, section: str, keys, error: type[Exception]) -> dict:
     sec = doc.get(section)
     if not isinstance(sec, dict):
         raise error(f"{path}: [{section}]: missing section")
-    for key in sec:
-        if key not in keys:
-            raise error(f"{path}: [{section}] {key}: unknown key (known: "
-                        f"{', '.join(sorted(keys))})")
+    check_keys(sec, f"{path}: [{section}]", sorted(keys), error=error)
     return sec

@@ -18,14 +18,12 @@ simulate --track`` prints).
 
 from __future__ import annotations
 
-from .._util.errors import InputError
-
 import math
-import tomllib
 from pathlib import Path
 
 import numpy as np
 
+from .._util.errors import InputError
 from ..track.layout import (
     GRAVITY,
     Track,
@@ -34,7 +32,9 @@ from ..track.layout import (
     build_track,
     cant_deficiency,
 )
-from .._util.units import UnitError, parse_quantity
+from .fields import (ANY, NONNEG, POS, check_keys, choice, integer, one_line, quantity, shown,
+                     table, text)
+from .toml import load_document
 
 __all__ = [
     "GAUGES",
@@ -54,7 +54,6 @@ MIN_RADIUS = 50.0
 #: two element boundaries closer than this [m] are the same point.
 S_TOLERANCE = 1e-6
 
-POS, NONNEG, ANY = "> 0", ">= 0", "any"
 TOP_LEVEL = ("name", "description", "track", "element", "irregularity", "turnout")
 TRACK_KEYS = {"gauge": ("length", POS), "s_rail": ("length", POS), "start": ("length", ANY)}
 ELEMENT_KEYS = {
@@ -84,50 +83,9 @@ class TrackFileError(InputError):
 
 # ------------------------------------------------------------------------------ helpers
 
-def _shown(raw) -> str:
-    return repr(raw) if isinstance(raw, str) else str(raw)
-
-
-def _one_line(text) -> str:
-    return " ".join(str(text).splitlines())
-
-
-def _quantity(where: str, key: str, raw, dim: str, rule: str = ANY) -> float:
-    field = f"{where} {key}"
-    try:
-        val = parse_quantity(raw, dim)
-    except UnitError as err:
-        raise TrackFileError(f"{field}: {err}") from None
-    if not math.isfinite(val):
-        raise TrackFileError(f"{field}: must be a finite number (got {_shown(raw)})")
-    if rule == POS and not val > 0:
-        raise TrackFileError(f"{field}: must be > 0 (got {_shown(raw)})")
-    if rule == NONNEG and not val >= 0:
-        raise TrackFileError(f"{field}: must be >= 0 (got {_shown(raw)})")
-    return val
-
-
-def _choice(where: str, key: str, raw, choices) -> str:
-    if not isinstance(raw, str) or raw not in choices:
-        raise TrackFileError(
-            f"{where} {key}: must be one of {', '.join(choices)} (got {_shown(raw)})")
-    return raw
-
-
-def _table(doc: dict, name: str) -> dict | None:
-    raw = doc.get(name)
-    if raw is None:
-        return None
-    if not isinstance(raw, dict):
-        raise TrackFileError(f"[{name}]: must be a table ([{name}] followed by key = value lines)")
-    return raw
-
-
-def _unknown(where: str, raw: dict, known, hint: str = "") -> None:
-    for key in raw:
-        if key not in known:
-            raise TrackFileError(
-                f"{where} {key}: unknown key{hint} (known: {', '.join(known)})")
+def _quantity(where: str, key: str, raw, dim: str, rule=ANY) -> float:
+    """``[section] key`` read by :func:`wheelrail.io.fields.quantity`."""
+    return quantity(raw, f"{where} {key}", dim, rule, error=TrackFileError)
 
 
 def _m(v: float) -> str:
@@ -139,11 +97,11 @@ def _m(v: float) -> str:
 
 def _track_section(doc: dict) -> tuple[float, float | None]:
     """(s_rail, start or None) from [track]."""
-    raw = _table(doc, "track")
+    raw = table(doc, "track", error=TrackFileError)
     if raw is None:
         raise TrackFileError("[track]: missing section (give at least gauge = \"1435 mm\" "
                              "or \"1520 mm\", or s_rail)")
-    _unknown("[track]", raw, TRACK_KEYS)
+    check_keys(raw, "[track]", TRACK_KEYS, error=TrackFileError)
     val = {k: _quantity("[track]", k, raw[k], *TRACK_KEYS[k]) for k in raw}
     gauge, s_rail = val.get("gauge"), val.get("s_rail")
     if s_rail is None:
@@ -199,7 +157,7 @@ def _elements(doc: dict, s_rail: float, start: float | None):
             raise TrackFileError(f"{where}: must be a table of key = value lines")
         if "kind" not in raw:
             raise TrackFileError(f"{where} kind: missing key ({', '.join(KINDS)})")
-        kind = _choice(where, "kind", raw["kind"], KINDS)
+        kind = choice(raw["kind"], f"{where} kind", KINDS, error=TrackFileError)
         allowed = ELEMENT_KEYS[kind]
         for key in raw:
             if key not in allowed:
@@ -236,7 +194,7 @@ def _elements(doc: dict, s_rail: float, start: float | None):
             radius = _quantity(where, "radius", raw["radius"], "length")
             if not radius > 0:
                 raise TrackFileError(
-                    f"{where} radius: must be > 0 (got {_shown(raw['radius'])}); give the side "
+                    f"{where} radius: must be > 0 (got {shown(raw['radius'])}); give the side "
                     f"with direction = \"left\" or \"right\"")
             if radius < MIN_RADIUS:
                 raise TrackFileError(
@@ -247,7 +205,8 @@ def _elements(doc: dict, s_rail: float, start: float | None):
                 raise TrackFileError(
                     f"{where} cant: {cant * 1e3:g} mm must be smaller than s_rail "
                     f"({s_rail * 1e3:g} mm)")
-            direction = _choice(where, "direction", raw["direction"], DIRECTIONS)
+            direction = choice(raw["direction"], f"{where} direction", DIRECTIONS,
+                               error=TrackFileError)
             radius = radius if direction == "left" else -radius
         elements.append(TrackElement(kind, length, radius, cant))
         s += length
@@ -283,10 +242,10 @@ def _irregularity(doc: dict, base_dir, start: float, end: float):
         SPECTRA,
         IrregularityError,
         generate_irregularity,
-        load_irregularity,
     )
+    from .irregularity_file import load_irregularity
 
-    raw = _table(doc, "irregularity")
+    raw = table(doc, "irregularity", error=TrackFileError)
     if raw is None:
         return None
     where = "[irregularity]"
@@ -307,16 +266,13 @@ def _irregularity(doc: dict, base_dir, start: float, end: float):
     ds = (_quantity(where, "ds", raw["ds"], "length", POS) if "ds" in raw
           else (None if mode == "file" else SPECTRUM_DS))
     if mode == "file":
-        name = raw["file"]
-        if not isinstance(name, str) or not name.strip():
-            raise TrackFileError(f"{where} file: must be a file name (got {_shown(name)})")
-        path = Path(name)
+        path = Path(text(raw["file"], f"{where} file", "a file name", error=TrackFileError))
         if not path.is_absolute() and base_dir is not None:
             path = Path(base_dir) / path
         try:
             irr = load_irregularity(path, ds=ds, taper=taper, scale=scale)
         except IrregularityError as err:
-            raise TrackFileError(_one_line(f"{where} file: {err}")) from None
+            raise TrackFileError(one_line(f"{where} file: {err}")) from None
         a, b = irr.s_range
         key = "file"
     else:
@@ -325,13 +281,11 @@ def _irregularity(doc: dict, base_dir, start: float, end: float):
                  == n.lower()]
         if not match:
             raise TrackFileError(
-                f"{where} spectrum: unknown spectrum {_shown(spectrum)} (known: "
+                f"{where} spectrum: unknown spectrum {shown(spectrum)} (known: "
                 f"{', '.join(SPECTRA)})")
         if "seed" not in raw:
             raise TrackFileError(f"{where} seed: missing key (an integer >= 0)")
-        seed = raw["seed"]
-        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-            raise TrackFileError(f"{where} seed: must be an integer >= 0 (got {_shown(seed)})")
+        seed = integer(raw["seed"], f"{where} seed", 0, error=TrackFileError)
         if "length" not in raw:
             raise TrackFileError(f"{where} length: missing key")
         length = _quantity(where, "length", raw["length"], "length", POS)
@@ -360,7 +314,7 @@ def _irregularity(doc: dict, base_dir, start: float, end: float):
             irr = generate_irregularity(match[0], length, seed, ds, (lmin, lmax),
                                         start=s_first, taper=taper, scale=scale)
         except IrregularityError as err:
-            raise TrackFileError(_one_line(f"{where} length: {err}")) from None
+            raise TrackFileError(one_line(f"{where} length: {err}")) from None
         a, b = irr.s_range
         key = "start"
     if b < start or a > end:
@@ -373,7 +327,7 @@ def _irregularity(doc: dict, base_dir, start: float, end: float):
 def _turnout(doc: dict, start: float, end: float):
     from ..track.turnout import TURNOUT_STANDARDS, build_turnout
 
-    raw = _table(doc, "turnout")
+    raw = table(doc, "turnout", error=TrackFileError)
     if raw is None:
         return None
     where = "[turnout]"
@@ -385,13 +339,13 @@ def _turnout(doc: dict, start: float, end: float):
     standard = raw["standard"]
     if not isinstance(standard, str) or standard not in TURNOUT_STANDARDS:
         raise TrackFileError(
-            f"{where} standard: unknown standard {_shown(standard)} (known: "
+            f"{where} standard: unknown standard {shown(standard)} (known: "
             f"{', '.join(TURNOUT_STANDARDS)})")
     dims = dict(TURNOUT_STANDARDS[standard])
     known = ("standard", "tip", "side", *dims)
-    _unknown(where, raw, known)
+    check_keys(raw, where, known, error=TrackFileError)
     tip = _quantity(where, "tip", raw["tip"], "length")
-    side = _choice(where, "side", raw["side"], DIRECTIONS)
+    side = choice(raw["side"], f"{where} side", DIRECTIONS, error=TrackFileError)
     overrides = {k: _quantity(where, k, raw[k], TURNOUT_DIMENSIONS.get(k, "dimensionless"), POS)
                  for k in dims if k in raw}
     dims.update(overrides)
@@ -414,7 +368,7 @@ def _turnout(doc: dict, start: float, end: float):
     try:
         return build_turnout(standard, tip, side, **overrides)
     except ValueError as err:
-        raise TrackFileError(_one_line(f"{where}: {err}")) from None
+        raise TrackFileError(one_line(f"{where}: {err}")) from None
 
 
 # ------------------------------------------------------------------------------ public API
@@ -430,7 +384,7 @@ def track_from_dict(doc: dict, base_dir=None) -> Track:
             raise TrackFileError(f"{key}: unknown section or key (known: {', '.join(TOP_LEVEL)})")
     for key in ("name", "description"):
         if key in doc and not isinstance(doc[key], str):
-            raise TrackFileError(f"{key}: must be a string (got {_shown(doc[key])})")
+            raise TrackFileError(f"{key}: must be a string (got {shown(doc[key])})")
     s_rail, start = _track_section(doc)
     elements, start = _elements(doc, s_rail, start)
     end = start + sum(e.length for e in elements)
@@ -440,30 +394,14 @@ def track_from_dict(doc: dict, base_dir=None) -> Track:
         return build_track(elements, s_rail=s_rail, start=start, irregularity=irregularity,
                            turnout=turnout)
     except ValueError as err:  # checked above; kept for a one-line message in any case
-        raise TrackFileError(_one_line(f"[[element]]: {err}")) from None
+        raise TrackFileError(one_line(f"[[element]]: {err}")) from None
 
 
 def load_track(path) -> Track:
     """Read and validate a track TOML file (see ``docs/track_format.md``); a relative
     irregularity ``file`` is taken from the track file's folder. Errors: one-line
     :class:`TrackFileError` starting with the file name."""
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except IsADirectoryError:
-        raise TrackFileError(f"{path}: is a folder, not a track file") from None
-    except OSError as err:
-        raise TrackFileError(f"{path}: cannot read ({err.strerror or err})") from None
-    except UnicodeDecodeError:
-        raise TrackFileError(f"{path}: not a UTF-8 text file") from None
-    try:
-        doc = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as err:
-        raise TrackFileError(_one_line(f"{path}: not valid TOML ({err})")) from None
-    try:
-        return track_from_dict(doc, base_dir=path.parent)
-    except TrackFileError as err:
-        raise TrackFileError(f"{path.name}: {err}") from None
+    return load_document(path, track_from_dict, TrackFileError, "a track file")
 
 
 def track_summary(track: Track, speed: float) -> list[dict]:

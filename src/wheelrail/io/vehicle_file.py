@@ -9,18 +9,14 @@ the field.
 
 from __future__ import annotations
 
-from .._util.errors import InputError
-
 import math
-import tomllib
-from pathlib import Path
 
 import jax.numpy as jnp
 
+from .._util.errors import InputError
 from ..contact.creep import TkachenkoLaw
 from ..contact.flange import FlangeContact
 from ..contact.geometry import ConicalWheel
-from .._util.units import UnitError, parse_quantity
 from ..dynamics.vehicle import (
     PARENT_CARBODY,
     PARENT_NONE,
@@ -31,10 +27,26 @@ from ..dynamics.vehicle import (
     VehicleModel,
     Wheelsets,
 )
+from .fields import (ANY, NONNEG, POS, boolean, check_keys, choice, quantity, quantity_list,
+                     table, text)
+from .toml import load_document
 
 __all__ = ["VehicleFileError", "load_vehicle", "vehicle_from_dict", "SCHEMA"]
 
-POS, NONNEG, ANY = "> 0", ">= 0", "any"
+# keys that several sections share: the Hertz contact of the creep laws, a suspension stage,
+# a rigid body
+_HERTZ = {
+    "E": ("pressure", POS, "210 GPa"),
+    "nu": ("dimensionless", (0.0, 0.5), 0.28),
+    "rail_head_radius": ("length", POS, "300 mm"),
+}
+_SUSPENSION = {
+    "k_y": ("stiffness", NONNEG, None),
+    "c_y": ("damping", NONNEG, 0.0),
+    "k_psi": ("rot_stiffness", NONNEG, None),
+    "c_psi": ("rot_damping", NONNEG, 0.0),
+}
+_BODY = {"mass": ("mass", POS, None), "yaw_inertia": ("inertia", POS, None)}
 
 # section -> key -> (dimension, constraint, default or None = required)
 SCHEMA: dict[str, dict[str, tuple]] = {
@@ -68,9 +80,7 @@ SCHEMA: dict[str, dict[str, tuple]] = {
         "psi0": ("dimensionless", POS, None),
         # scale c_x, c_y so that the initial slopes equal Kalker's f11, f22 at the static load
         "scale_to_kalker": ("bool", None, False),
-        "E": ("pressure", POS, "210 GPa"),
-        "nu": ("dimensionless", (0.0, 0.5), 0.28),
-        "rail_head_radius": ("length", POS, "300 mm"),
+        **_HERTZ,
         **{f"{p}{ax}": ("dimensionless", NONNEG if p in "ab" else POS, None)
            for ax in "xy" for p in "abcdeg"},
     },
@@ -78,9 +88,7 @@ SCHEMA: dict[str, dict[str, tuple]] = {
     # ellipse of the static wheel load (wheelrail.contact.hertz)
     "creep.kalker": {
         "law": ("text", ("kalker_linear",), None),
-        "E": ("pressure", POS, "210 GPa"),
-        "nu": ("dimensionless", (0.0, 0.5), 0.28),
-        "rail_head_radius": ("length", POS, "300 mm"),
+        **_HERTZ,
         "saturation_mu": ("dimensionless", NONNEG, 0.0),
     },
     # [creep] with law = "polach": Polach (2005), falling friction; ellipse and Kalker's
@@ -92,9 +100,7 @@ SCHEMA: dict[str, dict[str, tuple]] = {
         "mu0": ("dimensionless", POS, None),
         "A": ("dimensionless", (0.0, 1.0), None),
         "B": ("dimensionless", NONNEG, None),  # [s/m]
-        "E": ("pressure", POS, "210 GPa"),
-        "nu": ("dimensionless", (0.0, 0.5), 0.28),
-        "rail_head_radius": ("length", POS, "300 mm"),
+        **_HERTZ,
         "speed_ref": ("speed", POS, "20 m/s"),
     },
     "flange": {
@@ -114,26 +120,10 @@ SCHEMA: dict[str, dict[str, tuple]] = {
         "spin_inertia": ("inertia", POS, None),
         "axle_load": ("force", POS, None),
     },
-    "primary": {
-        "k_y": ("stiffness", NONNEG, None),
-        "c_y": ("damping", NONNEG, 0.0),
-        "k_psi": ("rot_stiffness", NONNEG, None),
-        "c_psi": ("rot_damping", NONNEG, 0.0),
-    },
-    "bogie": {
-        "mass": ("mass", POS, None),
-        "yaw_inertia": ("inertia", POS, None),
-    },
-    "secondary": {
-        "k_y": ("stiffness", NONNEG, None),
-        "c_y": ("damping", NONNEG, 0.0),
-        "k_psi": ("rot_stiffness", NONNEG, None),
-        "c_psi": ("rot_damping", NONNEG, 0.0),
-    },
-    "carbody": {
-        "mass": ("mass", POS, None),
-        "yaw_inertia": ("inertia", POS, None),
-    },
+    "primary": dict(_SUSPENSION),
+    "bogie": dict(_BODY),
+    "secondary": dict(_SUSPENSION),
+    "carbody": dict(_BODY),
     "layout": {
         "carbody": ("bool", None, None),
         "bogie_x": ("length[]", ANY, None),
@@ -149,66 +139,35 @@ class VehicleFileError(InputError):
     """A vehicle file that cannot be used; the message is one line naming the field."""
 
 
-def _check(field: str, val: float, constraint) -> float:
-    if not math.isfinite(val):
-        raise VehicleFileError(f"{field}: must be a finite number (got {val})")
-    if constraint == POS and not val > 0:
-        raise VehicleFileError(f"{field}: must be > 0 (got {val:g})")
-    if constraint == NONNEG and not val >= 0:
-        raise VehicleFileError(f"{field}: must be >= 0 (got {val:g})")
-    if isinstance(constraint, tuple) and not constraint[0] < val < constraint[1]:
-        raise VehicleFileError(
-            f"{field}: must lie in ({constraint[0]:g}, {constraint[1]:g}) in SI (got {val:g})")
-    return val
-
-
-def _read(section: str, key: str, raw, spec):
+def _read(field: str, raw, spec):
+    """One value of the file by its :data:`SCHEMA` entry (io.fields readers; a quantity's
+    message shows its SI value)."""
     dim, constraint, _ = spec
-    field = f"[{section}] {key}"
+    err = VehicleFileError
     if dim == "text":
-        if not isinstance(raw, str) or raw not in constraint:
-            raise VehicleFileError(f"{field}: must be one of {', '.join(constraint)} (got {raw!r})")
-        return raw
+        return choice(raw, field, constraint, error=err)
     if dim == "path":
-        if not isinstance(raw, str) or not raw.strip():
-            raise VehicleFileError(f"{field}: must be a profile name or a file path (got {raw!r})")
-        return raw
+        return text(raw, field, "a profile name or a file path", error=err)
     if dim == "bool":
-        if not isinstance(raw, bool):
-            raise VehicleFileError(f"{field}: must be true or false (got {raw!r})")
-        return raw
+        return boolean(raw, field, error=err)
     if dim.endswith("[]"):
-        if not isinstance(raw, list):
-            raise VehicleFileError(f"{field}: must be a list (got {raw!r})")
-        return [_read(section, f"{key}[{i}]", v, (dim[:-2], constraint, None))
-                for i, v in enumerate(raw)]
-    try:
-        val = parse_quantity(raw, dim)
-    except UnitError as err:
-        raise VehicleFileError(f"{field}: {err}") from None
-    return _check(field, val, constraint)
+        return quantity_list(raw, field, dim[:-2], constraint, error=err, raw_in_message=False)
+    return quantity(raw, field, dim, constraint, error=err, raw_in_message=False)
 
 
 def _section(doc: dict, section: str, needed: bool) -> dict | None:
-    raw = doc.get(section.split(".")[0])
-    if raw is None:
-        if needed:
-            raise VehicleFileError(f"[{section}]: missing section")
-        return None
-    if not isinstance(raw, dict):
-        raise VehicleFileError(f"[{section}]: must be a table")
-    schema = SCHEMA[section]
     name = section.split(".")[0]
-    for key in raw:
-        if key not in schema:
-            raise VehicleFileError(
-                f"[{name}] {key}: unknown key (known: {', '.join(schema)})")
+    raw = table(doc, name, error=VehicleFileError, needed=needed)
+    if raw is None:
+        return None
+    schema = SCHEMA[section]
+    check_keys(raw, f"[{name}]", schema, error=VehicleFileError)
     out = {}
     for key, spec in schema.items():
         if key in raw:
-            out[key] = _read(name, key, raw[key], spec)
+            out[key] = _read(f"[{name}] {key}", raw[key], spec)
         elif spec[2] is not None:
-            out[key] = _read(name, key, spec[2], spec)
+            out[key] = _read(f"[{name}] {key}", spec[2], spec)
         else:
             raise VehicleFileError(f"[{name}] {key}: missing key")
     return out
@@ -259,26 +218,23 @@ def _profile_geometry(geo: dict, base_dir):
     0…thinning_max (6 tables), evaluated at the file's flange_thinning."""
     import numpy as np
 
+    from ..profiles.profile import ProfileError, cant, worn_wheel_z
     from ..profiles.tables import build_profile_geometry
-    from ..profiles.profile import ProfileError, cant, load_profile, worn_wheel_z
-
-    def resolve(name):
-        p = Path(base_dir) / name if base_dir is not None else Path(name)
-        return str(p) if p.suffix and p.exists() else name
+    from .profile_files import load_profile
 
     if geo["flange_thinning"] > geo["thinning_max"]:
         raise VehicleFileError(
             f"[geometry] flange_thinning: exceeds thinning_max ({geo['flange_thinning']:g} m)")
     try:
-        wheel = load_profile(resolve(geo["wheel"]))
-        rail = load_profile(resolve(geo["rail"]))
+        wheel = load_profile(geo["wheel"], base_dir=base_dir)
+        rail = load_profile(geo["rail"], base_dir=base_dir)
     except ProfileError as err:
         raise VehicleFileError(f"[geometry] {err}") from None
     except (FileNotFoundError, KeyError, ValueError) as err:
         raise VehicleFileError(f"[geometry] wheel/rail: {err}") from None
-    if getattr(rail, "kind", "rail") != "rail" or getattr(wheel, "kind", "wheel") != "wheel":
+    if rail.kind != "rail" or wheel.kind != "wheel":
         raise VehicleFileError("[geometry] wheel/rail: a wheel profile and a rail profile are needed")
-    if geo["rail_cant"] > 0 and not getattr(rail, "canted", False):
+    if geo["rail_cant"] > 0 and not rail.canted:
         rail = cant(rail, geo["rail_cant"])
     wy = np.asarray(wheel.y)
     hollow = geo["tread_hollow"]
@@ -392,18 +348,4 @@ def vehicle_from_dict(doc: dict, base_dir=None) -> VehicleModel:
 
 def load_vehicle(path) -> VehicleModel:
     """Read and validate a vehicle TOML file (see ``docs/vehicle_format.md``)."""
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as err:
-        raise VehicleFileError(f"{path}: cannot read ({err.strerror})") from None
-    except UnicodeDecodeError:
-        raise VehicleFileError(f"{path}: not a UTF-8 text file") from None
-    try:
-        doc = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as err:
-        raise VehicleFileError(f"{path}: not valid TOML ({err})") from None
-    try:
-        return vehicle_from_dict(doc, base_dir=path.parent)
-    except VehicleFileError as err:
-        raise VehicleFileError(f"{path.name}: {err}") from None
+    return load_document(path, vehicle_from_dict, VehicleFileError, "a vehicle file")

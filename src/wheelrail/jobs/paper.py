@@ -10,59 +10,27 @@ wavelength = V·period, and the maximum |ψ| of the leading bogie's wheelsets.
 
 from __future__ import annotations
 
-from .._util.errors import SolveError
-
 import json
 from pathlib import Path
 
-import numpy as np
-
-from ..plotting import figures as plotting
-from ..io.bundled import bundled_vehicle_path
+from .._util.errors import SolveError
 from .._util.files import atomic_write, json_safe
-from ..analysis.metrics import hunting_metrics
+from ..analysis.paper_metrics import PAPER_VALUES, TOLERANCES, paper_metrics
+from ..dynamics.initial import lateral_kick
 from ..dynamics.simulation import simulate
 from ..dynamics.stability import critical_speed
-from ..io.vehicle_file import load_vehicle
-from ..dynamics.initial import lateral_kick
+from ..io.fields import load_vehicle_ref
+from ..plotting import figures as plotting
 
-__all__ = ["PAPER_VALUES", "run_paper", "paper_metrics"]
-
-#: Reported by the paper for 30 m/s (straight track, extremely worn flanges).
-PAPER_VALUES = {"period_s": 0.72, "wavelength_m": 21.6, "max_yaw_rad": 0.0028}
-TOLERANCES = {"period_s": 0.10, "wavelength_m": 0.10, "max_yaw_rad": 0.30}
+__all__ = ["format_table", "run_paper"]
 
 
-def paper_metrics(sol, settle: float) -> dict:
-    """Period, wavelength, maximum yaw, spin oscillation and peak forces of one run."""
-    t = np.asarray(sol.t)
-    v = float(sol.speed)
-    hm = hunting_metrics(t, np.asarray(sol.y[:, 0]), settle)
-    sel = t >= settle
-    psi = np.abs(np.asarray(sol.psi[sel, :3]))
-    om = np.asarray(sol.omega[sel, :3])
-    spin_amp = float(np.max((om.max(axis=0) - om.min(axis=0)) / 2.0))
-    return {
-        "speed_m_s": v,
-        "period_s": hm["period"],
-        "wavelength_m": hm["period"] * v,
-        "max_yaw_rad": float(psi.max()),
-        "max_lateral_m": float(np.abs(np.asarray(sol.y[sel, :3])).max()),
-        "cycles_measured": hm["n_cycles"],
-        "spin_oscillation_rad_s": spin_amp,
-        "spin_oscillation_rel": spin_amp / (v / 0.525),
-        "max_flange_force_N": float(np.asarray(sol.contact.N2[sel]).max()),
-        "min_tread_force_N": float(np.asarray(sol.contact.N1[sel]).min()),
-        "solver_steps": int(sol.num_steps),
-        "solve": sol.message,
-    }
-
-
-def run_paper(out_dir, vehicle: str = "loco_2te116_worn", speeds=(10.0, 20.0, 30.0),
+def run_paper(out_dir, vehicle="loco_2te116_worn", speeds=(10.0, 20.0, 30.0),
               t_end: float = 20.0, settle: float | None = None, kick: float = 0.008,
               progress: bool = True, n_save: int = 4001) -> dict:
-    """Run the reproduction, write the figures and ``summary.json`` to ``out_dir``, return the
-    summary. Nothing is written unless every run succeeds."""
+    """Run the reproduction with ``vehicle`` (a model, a bundled name or a vehicle file), write
+    the figures and ``summary.json`` to ``out_dir``, return the summary. Nothing is written
+    unless every run succeeds and every figure is drawn."""
     from tqdm import tqdm
 
     if settle is None:
@@ -70,7 +38,7 @@ def run_paper(out_dir, vehicle: str = "loco_2te116_worn", speeds=(10.0, 20.0, 30
     if not 0.0 <= settle < t_end:
         raise ValueError(f"settle: must lie in [0, t_end) (got {settle:g} with t_end {t_end:g})")
     out = Path(out_dir)
-    model = load_vehicle(bundled_vehicle_path(vehicle))
+    model = load_vehicle_ref(vehicle, "vehicle") if isinstance(vehicle, (str, Path)) else vehicle
     runs = {}
     for v in tqdm(list(speeds), desc="paper runs", unit="run", disable=not progress):
         sol = simulate(model, float(v), t_end, init=lateral_kick(model, kick), solver="tsit5",
@@ -109,11 +77,12 @@ def run_paper(out_dir, vehicle: str = "loco_2te116_worn", speeds=(10.0, 20.0, 30
     figures["fig7_normal_loads.png"] = plotting.plot_normal_loads(sol, 0, t_range=window)
     figures["fig8_sliding_speed.png"] = plotting.plot_sliding(sol, 2, t_range=window)
     figures[f"overview_{ref_v:g}ms.png"] = plotting.plot_run(sol)
+    images = {name: plotting.render(fig) for name, fig in figures.items()}
+    body = json.dumps(json_safe(summary), indent=2, allow_nan=False)
     out.mkdir(parents=True, exist_ok=True)
-    for name, fig in figures.items():
-        plotting.save(fig, out / name)
-    atomic_write(out / "summary.json",
-                 lambda fh: json.dump(json_safe(summary), fh, indent=2, allow_nan=False))
+    for name, data in images.items():
+        atomic_write(out / name, lambda fh, data=data: fh.write(data), mode="wb")
+    atomic_write(out / "summary.json", lambda fh: fh.write(body))
     summary["figures"] = sorted(figures)
     return summary
 

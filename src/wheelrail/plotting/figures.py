@@ -1,6 +1,10 @@
-"""Figures with matplotlib (Agg backend): time histories like the paper's Figs. 4–8."""
+"""Figures with matplotlib (Agg backend): time histories like the paper's Figs. 4–8, the
+profile pair of ``wheelrail profiles``; :func:`render` and :func:`save` turn a figure into
+PNG bytes or a file."""
 
 from __future__ import annotations
+
+import io
 
 import matplotlib
 
@@ -12,12 +16,22 @@ from .._util.files import atomic_write  # noqa: E402
 from ..dynamics.simulation import Solution  # noqa: E402
 
 __all__ = ["plot_run", "plot_lateral", "plot_yaw", "plot_spin", "plot_normal_loads",
-           "plot_sliding", "save"]
+           "plot_sliding", "plot_profile_pair", "render", "save"]
 
 
 def save(fig, path):
+    """Write ``fig`` as a PNG file (130 dpi, all or nothing) and close it."""
     atomic_write(path, lambda fh: fig.savefig(fh, format="png", dpi=130), mode="wb")
     plt.close(fig)
+
+
+def render(fig, format: str = "png", dpi: int = 130) -> bytes:
+    """``fig`` as image bytes, then closed. Jobs render every figure before they write any
+    file, so that a figure that fails leaves no output behind."""
+    buf = io.BytesIO()
+    fig.savefig(buf, format=format, dpi=dpi)
+    plt.close(fig)
+    return buf.getvalue()
 
 
 def _window(sol, t_range):

@@ -5,12 +5,9 @@
 Imports ``contact`` (the contact-geometry interface) and ``_util``; never ``dynamics``.
 """
 
-from .conicity import ConicityInputError as ConicityInputError
 from .conicity import conicity_table as conicity_table
 from .conicity import equivalent_conicity_annex_b as equivalent_conicity_annex_b
 from .conicity import equivalent_conicity_annex_c as equivalent_conicity_annex_c
-from .conicity import format_csv as format_csv
-from .conicity import read_delta_r_csv as read_delta_r_csv
 from .profile import BUILTIN_PROFILES as BUILTIN_PROFILES
 from .profile import S1002_MIN_FLANGE_THICKNESS as S1002_MIN_FLANGE_THICKNESS
 from .profile import Profile as Profile
@@ -21,10 +18,7 @@ from .profile import flange_qr as flange_qr
 from .profile import flange_thickness as flange_thickness
 from .profile import gost_loco_tyre as gost_loco_tyre
 from .profile import head_width as head_width
-from .profile import load_profile as load_profile
 from .profile import r65 as r65
-from .profile import read_csv_profile as read_csv_profile
-from .profile import read_simpack as read_simpack
 from .profile import s1002 as s1002
 from .profile import s1002_exact_z as s1002_exact_z
 from .profile import top_of_rail as top_of_rail
@@ -38,3 +32,4 @@ from .tables import ProfileGeometry as ProfileGeometry
 from .tables import catmull_rom as catmull_rom
 from .tables import geometry_from_tables as geometry_from_tables
 from .tables import build_profile_geometry as build_profile_geometry
+from .tables import gauge_point as gauge_point

@@ -1,7 +1,7 @@
 """Equivalent conicity from a rolling-radius-difference function, per EN 15302 (UIC 519).
 
-Inside this module everything is SI (metres); millimetres appear only at the file boundary
-(:func:`read_delta_r_csv`, :func:`format_csv`).
+Inside this module everything is SI (metres); millimetres appear only at the file boundary,
+:mod:`wheelrail.io.delta_r` (the Δr table file and the printed conicity table).
 
 * :func:`equivalent_conicity_annex_b` — EN 15302 Annex B: integrate the nonlinear kinematic
   wheelset equation over one wave and compare its wavelength with Klingel's formula.
@@ -9,7 +9,7 @@ Inside this module everything is SI (metres); millimetres appear only at the fil
   Annex F tolerances).
 * :func:`equivalent_conicity_annex_c` — EN 15302 Annex C: linear regression of the Δr function
   over the amplitude range, weighted with the probability density of a sinusoidal motion.
-* :func:`read_delta_r_csv`, :func:`conicity_table`, :func:`format_csv` — file boundary.
+* :func:`conicity_table` — equivalent conicity against amplitude, by either method.
 
 Conventions
 -----------
@@ -47,24 +47,17 @@ also exact for the trapezoidal Δr integrals the standard's own procedure uses.
 
 from __future__ import annotations
 
-from .._util.errors import InputError
-
-import csv
 import math
 from bisect import bisect_right
-from collections.abc import Iterable, Sequence
-from pathlib import Path
 
 import numpy as np
 from scipy.integrate import solve_ivp
 
+
 __all__ = [
-    "ConicityInputError",
     "conicity_table",
     "equivalent_conicity_annex_b",
     "equivalent_conicity_annex_c",
-    "format_csv",
-    "read_delta_r_csv",
 ]
 
 #: relative / absolute tolerances of the Annex B wave integration (scaled state y/ŷ).
@@ -72,14 +65,6 @@ RTOL = 1e-10
 ATOL = 1e-12
 #: longest run [m] searched for a turning point before a wave is declared not to close.
 X_MAX = 1e6
-#: minimum number of data rows in a Δr file.
-MIN_ROWS = 5
-
-
-class ConicityInputError(InputError):
-    """A Δr table (file) that cannot be used; the message names the file and the line."""
-
-
 # --------------------------------------------------------------------------------------------
 # common helpers
 # --------------------------------------------------------------------------------------------
@@ -292,87 +277,6 @@ def equivalent_conicity_annex_c(y, delta_r, amplitudes) -> np.ndarray:
     return out
 
 
-# --------------------------------------------------------------------------------------------
-# file boundary
-# --------------------------------------------------------------------------------------------
-
-_COLUMNS = ("y_mm", "delta_r_mm")
-
-
-def read_delta_r_csv(path) -> tuple[np.ndarray, np.ndarray]:
-    """Read a Δr table ``y_mm,delta_r_mm`` (EN 15302 Annex E layout) and return (y, Δr) in metres.
-
-    The first line must be a header naming both columns (other columns are ignored); blank
-    lines are skipped.  Refused with :class:`ConicityInputError`, one line naming the file and
-    the line: a missing column, a missing/non-numeric/NaN/infinite cell, y not strictly
-    increasing (unsorted or duplicated), fewer than 5 data rows.
-    """
-    p = Path(path)
-    name = str(path)
-
-    def fail(line: int, msg: str):
-        raise ConicityInputError(f"{name}: line {line}: {msg}")
-
-    try:
-        fh = p.open(newline="", encoding="utf-8-sig")
-    except OSError as exc:
-        raise ConicityInputError(f"{name}: cannot open: {exc.strerror or exc}") from None
-    ys: list[float] = []
-    ds: list[float] = []
-    with fh:
-        reader = csv.reader(fh)
-        try:
-            header = next(reader, None)
-        except csv.Error as exc:
-            fail(1, f"unreadable CSV ({exc})")
-        if header is None or not any(c.strip() for c in header):
-            fail(1, "missing header row (expected columns y_mm,delta_r_mm)")
-        names = [c.strip() for c in header]
-        idx = {}
-        for col in _COLUMNS:
-            if col not in names:
-                fail(1, f"missing column '{col}' (header is: {','.join(names)})")
-            idx[col] = names.index(col)
-        last_line = 1
-        prev_line = 0
-        try:
-            for row in reader:
-                line = reader.line_num
-                if not any(c.strip() for c in row):
-                    continue
-                last_line = line
-                vals = []
-                for col in _COLUMNS:
-                    j = idx[col]
-                    if j >= len(row) or not row[j].strip():
-                        fail(line, f"missing value for '{col}'")
-                    cell = row[j].strip()
-                    try:
-                        v = float(cell)
-                    except ValueError:
-                        fail(line, f"non-numeric value {cell!r} for '{col}'")
-                    if math.isnan(v):
-                        fail(line, f"NaN value for '{col}'")
-                    if not math.isfinite(v):
-                        fail(line, f"infinite value {cell!r} for '{col}'")
-                    vals.append(v)
-                if ys and vals[0] == ys[-1]:
-                    fail(line, f"duplicated y_mm value {vals[0]:g} (also on line {prev_line})")
-                if ys and vals[0] < ys[-1]:
-                    fail(
-                        line,
-                        f"y_mm not increasing: {vals[0]:g} after {ys[-1]:g} on line {prev_line}",
-                    )
-                ys.append(vals[0])
-                ds.append(vals[1])
-                prev_line = line
-        except csv.Error as exc:
-            fail(reader.line_num, f"unreadable CSV ({exc})")
-    if len(ys) < MIN_ROWS:
-        fail(last_line, f"only {len(ys)} data row(s); at least {MIN_ROWS} are needed")
-    return np.asarray(ys) * 1e-3, np.asarray(ds) * 1e-3
-
-
 def conicity_table(
     y, delta_r, r0: float, amplitudes, method: str = "B", e: float = 0.75
 ) -> list[tuple[float, float]]:
@@ -390,14 +294,3 @@ def conicity_table(
     else:
         raise ValueError(f"unknown method {method!r}: expected 'B' (Annex B) or 'C' (Annex C)")
     return [(float(a), float(v)) for a, v in zip(amps, vals)]
-
-
-def format_csv(rows: Iterable[Sequence[float]]) -> str:
-    """CSV text ``amplitude_mm,tan_gamma_e``: amplitude in mm (1 decimal), tanγe (4 decimals).
-
-    ``rows`` are (amplitude [m], tanγe) pairs as returned by :func:`conicity_table`.
-    """
-    lines = ["amplitude_mm,tan_gamma_e"]
-    for amp, tg in rows:
-        lines.append(f"{amp * 1e3:.1f},{tg:.4f}")
-    return "\n".join(lines) + "\n"

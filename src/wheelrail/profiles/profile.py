@@ -1,5 +1,5 @@
-r"""Wheel and rail profiles: one convention, file readers, built-in standard profiles and a
-differentiable wear family.
+r"""Wheel and rail profiles: one convention, built-in standard profiles and a differentiable
+wear family (the file readers are in :mod:`wheelrail.io.profile_files`).
 
 Convention (every :class:`Profile` in wheelrail)
 -----------------------------------------------
@@ -37,19 +37,21 @@ Established on the shared Manchester benchmark files and the CONTACT reader (Vol
 * Mapping: ``y = y_sp / f``, ``z = -z_sp / f`` with ``f = units.len.f`` (user units per metre).
 * Point order after processing: wheel points run from the field side to the flange (``y``
   decreasing), rail points from the gauge side to the field side (``y`` increasing). The reader
-  checks this order AFTER all header transformations (so ``inversion`` and ``mirror.y`` matter),
+  (:func:`wheelrail.io.profile_files.read_simpack`) checks this order AFTER all header transformations (so ``inversion`` and ``mirror.y`` matter),
   reports a wrongly directed file (``strict_order=False`` accepts either direction), and stores
   the points with ``y`` increasing.
 
 Errors
 ------
-Every malformed input raises :class:`ProfileError` (a ``ValueError``) with one line
+Every malformed input (a profile file, or an impossible profile operation) raises
+:class:`ProfileError` (an :class:`~wheelrail.InputError`) with one line
 ``<file>:<line>: <message>``.
 
 Built-ins (sources in each docstring): :func:`s1002` (exact analytic EN 13715 / UIC 510-2),
 :func:`uic60` (60E1 head arcs), :func:`gost_loco_tyre` and :func:`r65` (APPROXIMATE, from main
-dimensions). :func:`load_profile` also knows them by name (``"s1002"``, ``"uic60"``/``"60e1"``,
-``"gost11018"``, ``"r65"``); rails by name are returned UPRIGHT so the caller cants them.
+dimensions), by name in :data:`BUILTIN_PROFILES` (``"s1002"``, ``"uic60"``/``"60e1"``,
+``"gost11018"``, ``"r65"``; what :func:`wheelrail.io.profile_files.load_profile` resolves);
+rails by name are UPRIGHT so the caller cants them.
 """
 
 from __future__ import annotations
@@ -57,10 +59,7 @@ from __future__ import annotations
 from .._util.errors import InputError
 
 import math
-import re
-import warnings
 from functools import lru_cache
-from pathlib import Path
 
 import equinox as eqx
 import jax
@@ -80,10 +79,7 @@ __all__ = [
     "flange_thickness",
     "gost_loco_tyre",
     "head_width",
-    "load_profile",
     "r65",
-    "read_csv_profile",
-    "read_simpack",
     "s1002",
     "s1002_exact_z",
     "top_of_rail",
@@ -100,11 +96,6 @@ S1002_MIN_FLANGE_THICKNESS = 0.022
 
 class ProfileError(InputError):
     """A malformed profile file or an impossible profile operation (one line: file:line: what)."""
-
-
-def _err(path, line, msg) -> ProfileError:
-    msg = " ".join(str(msg).split())  # one line
-    return ProfileError(f"{path}:{line}: {msg}")
 
 
 def _f64(a):
@@ -249,392 +240,6 @@ def _visible_from_above(y, z, rel=1e-3):
 
 def _ratio(incl: float) -> str:
     return f"1:{1.0 / incl:g}" if incl else "0"
-
-
-# ---------------------------------------------------------------------------------------------
-# SIMPACK reader
-# ---------------------------------------------------------------------------------------------
-
-_HEADER_FIELDS = {"version": "int", "type": "int"}
-_SPLINE_FIELDS = {
-    "approx.smooth": "real", "file": "str", "file.mtime": "int", "comment": "str", "type": "int",
-    "point.dist.min": "real", "shift.y": "real", "shift.z": "real", "rotate": "real",
-    "bound.y.min": "real", "bound.y.max": "real", "bound.z.min": "real", "bound.z.max": "real",
-    "mirror.y": "int", "mirror.z": "int", "inversion": "int",
-    "units.len": "str", "units.ang": "str", "units.len.f": "real", "units.ang.f": "real",
-}
-_LEN_UNITS = {"m": 1.0, "cm": 100.0, "mm": 1000.0}
-_ANG_UNITS = {"rad": 1.0, "deg": 180.0 / math.pi}
-_EXT_KIND = {".prw": "wheel", ".prr": "rail"}
-
-
-def _strip_comment(s: str) -> str:
-    """Drop a ``!`` comment (not inside quotes)."""
-    q = None
-    for i, ch in enumerate(s):
-        if q:
-            if ch == q:
-                q = None
-        elif ch in "'\"":
-            q = ch
-        elif ch == "!":
-            return s[:i]
-    return s
-
-
-def _number(tok: str) -> float:
-    return float(tok.replace("D", "E").replace("d", "e"))
-
-
-def read_simpack(path, kind: str | None = None, *, strict_order: bool = True,
-                 canted: bool | None = None) -> Profile:
-    """Read a SIMPACK wheel (``.prw``) or rail (``.prr``) profile into the module convention.
-
-    Honours ``units.len.f`` / ``units.len`` (m, cm or mm only), ``point.dist.min``,
-    ``shift.y``/``shift.z``, ``rotate`` (with ``units.ang.f``/``units.ang``), ``bound.*``,
-    ``mirror.y``, ``mirror.z``, ``inversion`` (in that, SIMPACK's, order), the optional weight
-    column and ``!`` comments (a commented-out point is not a point). ``approx.smooth`` (SIMPACK's
-    spline smoothing) is not applied (a warning says so when it is non-zero).
-
-    ``kind``: the kind expected (``"wheel"``/``"rail"``); a file whose header ``type`` says
-    otherwise is an error, as is a ``type`` contradicting the extension. ``strict_order``: require
-    SIMPACK's point order after all transformations (wheel: y decreasing; rail: y increasing);
-    False accepts either direction. Points must be strictly monotonic in y in any case (checked
-    AFTER mirroring/inversion/rotation; a duplicate or a reversal is reported at its line).
-    ``canted``: whether a rail file is already inclined; default: True when the file's
-    ``comment`` says "canted" (and not "not canted"/"uncanted").
-    """
-    path = Path(path)
-    lines = _read_lines(path)
-    if kind not in (None, "wheel", "rail"):
-        raise ValueError(f"kind must be 'wheel', 'rail' or None, got {kind!r}")
-
-    fields: dict[str, dict[str, tuple]] = {"header": {}, "spline": {}}
-    pts: list[tuple[int, list[float]]] = []
-    stack: list[tuple[str, int]] = []
-    seen_sections: set[str] = set()
-    point_end_line = None
-    for ln, raw in enumerate(lines, start=1):
-        s = _strip_comment(raw).strip()
-        if not s:
-            continue
-        m = re.fullmatch(r"([A-Za-z_]\w*)\.(begin|end)", s)
-        if m:
-            sec, what = m.group(1).lower(), m.group(2)
-            if sec not in ("header", "spline", "point"):
-                raise _err(path, ln, f"unknown section '{sec}'")
-            if what == "begin":
-                parent = stack[-1][0] if stack else None
-                want_parent = "spline" if sec == "point" else None
-                if parent != want_parent or sec in seen_sections:
-                    raise _err(path, ln, f"unexpected '{sec}.begin'"
-                               + (f" inside '{parent}'" if parent else "")
-                               + (" (section repeated)" if sec in seen_sections else ""))
-                stack.append((sec, ln))
-                seen_sections.add(sec)
-            else:
-                if not stack or stack[-1][0] != sec:
-                    raise _err(path, ln, f"'{sec}.end' without a matching '{sec}.begin'")
-                stack.pop()
-                if sec == "point":
-                    point_end_line = ln
-            continue
-        cur = stack[-1][0] if stack else None
-        if "=" in s and cur != "point":
-            key, _, val = s.partition("=")
-            key, val = key.strip().lower(), val.strip()
-            if cur is None:
-                raise _err(path, ln, f"field '{key}' outside a header/spline section")
-            known = _HEADER_FIELDS if cur == "header" else _SPLINE_FIELDS
-            if key in fields[cur]:
-                raise _err(path, ln, f"field '{key}' given twice (first on line {fields[cur][key][1]})")
-            if key not in known:
-                warnings.warn(f"{path}:{ln}: unknown SIMPACK field '{key}' ignored", stacklevel=2)
-                continue
-            typ = known[key]
-            if typ == "str":
-                if len(val) >= 2 and val[0] == val[-1] and val[0] in "'\"":
-                    val = val[1:-1]
-                fields[cur][key] = (val.strip(), ln)
-                continue
-            try:
-                num = _number(val)
-            except ValueError:
-                raise _err(path, ln, f"field '{key}': value '{val}' is not a number") from None
-            if not math.isfinite(num):
-                raise _err(path, ln, f"field '{key}': value '{val}' is not finite")
-            if typ == "int":
-                if num != round(num):
-                    raise _err(path, ln, f"field '{key}': value '{val}' is not an integer")
-                num = round(num)
-            fields[cur][key] = (num, ln)
-            continue
-        if cur == "point":
-            toks = s.replace(",", " ").split()
-            if len(toks) not in (2, 3):
-                raise _err(path, ln, f"point: expected 'y z [weight]', got {len(toks)} values")
-            vals = _numbers(path, ln, toks, "point: ")
-            if len(vals) == 3 and vals[2] < 0:
-                raise _err(path, ln, f"point: negative weight {vals[2]:g}")
-            pts.append((ln, vals))
-            continue
-        raise _err(path, ln, f"unexpected line '{s[:40]}'" + ("" if cur else " outside any section"))
-    if stack:
-        sec, ln = stack[-1]
-        raise _err(path, len(lines), f"section '{sec}' (opened on line {ln}) is not closed")
-    for sec in ("header", "spline", "point"):
-        if sec not in seen_sections:
-            raise _err(path, len(lines), f"missing '{sec}.begin' ... '{sec}.end' section")
-
-    hdr, spl = fields["header"], fields["spline"]
-
-    # -- header: kind -------------------------------------------------------------------------
-    if "type" not in hdr:
-        raise _err(path, _section_line(lines, "header"), "header: missing field 'type' (0 = rail, 1 = wheel)")
-    typ, typ_ln = hdr["type"]
-    if typ not in (0, 1):
-        raise _err(path, typ_ln, f"header: type = {typ} unknown (0 = rail, 1 = wheel)")
-    file_kind = "wheel" if typ == 1 else "rail"
-    ext_kind = _EXT_KIND.get(path.suffix.lower())
-    if ext_kind is not None and ext_kind != file_kind:
-        raise _err(path, typ_ln, f"header: type = {typ} ({file_kind} profile) contradicts the "
-                                 f"extension {path.suffix} ({ext_kind} profile)")
-    if kind is not None and kind != file_kind:
-        raise _err(path, typ_ln, f"header: type = {typ}: a {file_kind} profile, but a {kind} profile is expected")
-    if "version" in hdr and hdr["version"][0] < 1:
-        raise _err(path, hdr["version"][1], f"header: version = {hdr['version'][0]} unknown")
-
-    for key in ("mirror.y", "mirror.z", "inversion"):
-        if key in spl and spl[key][0] not in (0, 1):
-            raise _err(path, spl[key][1], f"{key} = {spl[key][0]}: must be 0 or 1")
-
-    # -- units ----------------------------------------------------------------------------------
-    f_len = None
-    if "units.len.f" in spl:
-        v, ln = spl["units.len.f"]
-        match = [u for u, f in _LEN_UNITS.items() if abs(v - f) <= 1e-9 * f]
-        if not match:
-            raise _err(path, ln, f"units.len.f = {v:g}: unexpected length unit factor "
-                                 "(1 = m, 100 = cm, 1000 = mm)")
-        f_len = _LEN_UNITS[match[0]]
-    if "units.len" in spl:
-        u, ln = spl["units.len"]
-        if u.lower() not in _LEN_UNITS:
-            raise _err(path, ln, f"units.len = '{u}': unknown length unit (m, cm, mm)")
-        if f_len is not None and f_len != _LEN_UNITS[u.lower()]:
-            raise _err(path, ln, f"units.len = '{u}' contradicts units.len.f = {f_len:g}")
-        f_len = _LEN_UNITS[u.lower()]
-    if f_len is None:
-        raise _err(path, _section_line(lines, "spline"),
-                   "spline: missing units.len.f (or units.len); the length unit is not guessed")
-    f_ang = 1.0
-    if "units.ang.f" in spl:
-        v, ln = spl["units.ang.f"]
-        match = [u for u, f in _ANG_UNITS.items() if abs(v - f) <= 1e-9 * f]
-        if not match:
-            raise _err(path, ln, f"units.ang.f = {v:g}: unexpected angle unit factor (1 = rad, 57.2958 = deg)")
-        f_ang = _ANG_UNITS[match[0]]
-    if "units.ang" in spl:
-        u, ln = spl["units.ang"]
-        if u.lower() not in _ANG_UNITS:
-            raise _err(path, ln, f"units.ang = '{u}': unknown angle unit (rad, deg)")
-        if "units.ang.f" in spl and f_ang != _ANG_UNITS[u.lower()]:
-            raise _err(path, ln, f"units.ang = '{u}' contradicts units.ang.f")
-        f_ang = _ANG_UNITS[u.lower()]
-    if spl.get("approx.smooth", (0.0, 0))[0] != 0.0:
-        warnings.warn(f"{path}:{spl['approx.smooth'][1]}: approx.smooth is not applied "
-                      "(the points are used as given)", stacklevel=2)
-
-    # -- points and SIMPACK's processing steps --------------------------------------------------
-    if len(pts) < 10:
-        raise _err(path, point_end_line, f"only {len(pts)} points (at least 10 needed)")
-    lns = np.array([p[0] for p in pts])
-    arr = np.array([p[1] + ([1.0] if len(p[1]) == 2 else []) for p in pts], dtype=np.float64)
-    has_w = any(len(p[1]) == 3 for p in pts)
-    y, z, w = arr[:, 0], arr[:, 1], arr[:, 2]
-
-    dmin = spl.get("point.dist.min", (0.0, 0))[0]  # 1: drop points too close (|dy|, as CONTACT)
-    if dmin >= 1e-12:
-        keep = [0]
-        for i in range(1, y.size):
-            if abs(y[i] - y[keep[-1]]) > dmin:
-                keep.append(i)
-        y, z, w, lns = y[keep], z[keep], w[keep], lns[keep]
-    y = y + spl.get("shift.y", (0.0, 0))[0]  # 2: shift
-    z = z + spl.get("shift.z", (0.0, 0))[0]
-    rot = spl.get("rotate", (0.0, 0))[0] / f_ang  # 3: rotate about the origin
-    if rot != 0.0:
-        c, s_ = math.cos(rot), math.sin(rot)
-        y, z = c * y - s_ * z, s_ * y + c * z
-    ymin, ymax = spl.get("bound.y.min", (1.0, 0))[0], spl.get("bound.y.max", (0.0, 0))[0]
-    if ymin < ymax:  # 4: bounds (active only when min < max)
-        keep = (y >= ymin) & (y <= ymax)
-        y, z, w, lns = y[keep], z[keep], w[keep], lns[keep]
-    zmin, zmax = spl.get("bound.z.min", (1.0, 0))[0], spl.get("bound.z.max", (0.0, 0))[0]
-    if zmin < zmax:
-        z = np.clip(z, zmin, zmax)
-    if spl.get("mirror.y", (0, 0))[0] == 1:  # 5: mirror
-        y = -y
-    if spl.get("mirror.z", (0, 0))[0] == 1:
-        z = -z
-    if spl.get("inversion", (0, 0))[0] == 1:  # 6: inversion of the order
-        y, z, w, lns = y[::-1], z[::-1], w[::-1], lns[::-1]
-    y, z = y / f_len, -z / f_len  # 7: units; SIMPACK z down -> ours up
-    if y.size < 10:
-        raise _err(path, point_end_line, f"only {y.size} points left after point.dist.min/bounds (at least 10 needed)")
-
-    want = -1.0 if file_kind == "wheel" else 1.0
-    d = np.diff(y)
-    if strict_order:
-        if np.all(d * want < 0):
-            where = spl.get("inversion", (0, _section_line(lines, "point")))[1] or _section_line(lines, "point")
-            raise _err(path, where, f"points run the wrong way for a {file_kind} profile: after "
-                       f"mirror.y/inversion y must {'decrease' if want < 0 else 'increase'} "
-                       "(SIMPACK order); check 'inversion'")
-    else:
-        want = 1.0 if (y[-1] - y[0]) > 0 else -1.0
-    bad = np.nonzero(d * want <= 0)[0]
-    if bad.size:
-        i = int(bad[0])
-        if d[i] == 0:
-            raise _err(path, lns[i + 1], f"point duplicates the y of line {lns[i]} "
-                       f"(y = {y[i] * f_len:g} after mirror.y/inversion)")
-        raise _err(path, lns[i + 1], f"points not sorted in y after mirror.y/inversion: y = "
-                   f"{y[i + 1] * f_len:g} follows {y[i] * f_len:g} (line {lns[i]})")
-    if want < 0:
-        y, z, w = y[::-1], z[::-1], w[::-1]
-
-    comment = spl.get("comment", ("", 0))[0]
-    if canted is None:
-        canted = (file_kind == "rail" and bool(re.search(r"\bcanted\b", comment, re.IGNORECASE))
-                  and not re.search(r"\b(not|un)[\s-]*canted\b", comment, re.IGNORECASE))
-    return Profile(y=y, z=z, kind=file_kind, name=path.stem,
-                   source=f"SIMPACK file {path}" + (f" ({comment})" if comment else ""),
-                   weight=w if has_w else None, canted=bool(canted),
-                   inclination=float("nan") if canted else 0.0)
-
-
-def _read_lines(path: Path) -> list[str]:
-    """Lines of a profile file; a missing file raises FileNotFoundError, other read errors a
-    ProfileError naming the file."""
-    try:
-        return path.read_text(encoding="utf-8", errors="replace").splitlines()
-    except FileNotFoundError:
-        raise
-    except OSError as err:
-        raise _err(path, 0, f"cannot read: {err.strerror}") from None
-
-
-def _numbers(path, ln, toks, prefix="") -> list[float]:
-    """Finite numbers of one data line, or a ProfileError naming the file, line and token."""
-    try:
-        vals = [_number(t) for t in toks]
-    except ValueError:
-        bad = next(t for t in toks if not _is_number(t))
-        raise _err(path, ln, f"{prefix}'{bad}' is not a number") from None
-    if not all(math.isfinite(v) for v in vals):
-        raise _err(path, ln, f"{prefix}NaN or infinite value")
-    return vals
-
-
-def _is_number(tok: str) -> bool:
-    try:
-        _number(tok)
-        return True
-    except ValueError:
-        return False
-
-
-def _section_line(lines, sec: str) -> int:
-    for ln, raw in enumerate(lines, start=1):
-        if _strip_comment(raw).strip().lower() == f"{sec}.begin":
-            return ln
-    return len(lines)
-
-
-# ---------------------------------------------------------------------------------------------
-# CSV reader
-# ---------------------------------------------------------------------------------------------
-
-def read_csv_profile(path, units: str | None = None, kind: str | None = None, *,
-                     name: str | None = None) -> Profile:
-    """Read a plain comma-separated profile already in the module convention (y towards the
-    field side, z up, wheel origin at the taping line, rail origin at the top of the head).
-
-    The first non-comment line is a header ``y_<u>,z_<u>[,weight]`` with ``<u>`` one of ``m``,
-    ``cm``, ``mm`` (e.g. ``y_mm,z_mm``), or ``y,z`` when ``units`` is given. ``units`` given
-    together with a header unit must agree. ``#`` starts a comment; the comments ``# kind: wheel``
-    (or rail) and ``# name: ...`` are read. ``kind`` is required (here or in the file) and must
-    agree with the file's. Points must be strictly monotonic in y (either direction; stored
-    increasing).
-    """
-    path = Path(path)
-    lines = _read_lines(path)
-    if units is not None and units not in _LEN_UNITS:
-        raise _err(path, 0, f"units '{units}' unknown (m, cm, mm)")
-    meta: dict[str, tuple[str, int]] = {}
-    header = None
-    rows: list[tuple[int, list[float]]] = []
-    for ln, raw in enumerate(lines, start=1):
-        body, _, com = raw.partition("#")
-        m = re.fullmatch(r"\s*(kind|name)\s*[:=]\s*(.*?)\s*", com) if com else None
-        if m and not body.strip():
-            meta[m.group(1).lower()] = (m.group(2), ln)
-        s = body.strip()
-        if not s:
-            continue
-        cols = [c.strip() for c in s.split(",")]
-        if header is None:
-            header = (cols, ln)
-            continue
-        if len(cols) != len(header[0]):
-            raise _err(path, ln, f"expected {len(header[0])} values ({','.join(header[0])}), got {len(cols)}")
-        vals = _numbers(path, ln, cols)
-        rows.append((ln, vals))
-    if header is None:
-        raise _err(path, len(lines), "empty file (no header 'y_mm,z_mm')")
-    cols, hln = header
-    m = [re.fullmatch(r"(y|z)(?:_(m|cm|mm))?", c.lower()) for c in cols[:2]]
-    if len(cols) not in (2, 3) or not all(m) or m[0].group(1) != "y" or m[1].group(1) != "z" \
-            or (len(cols) == 3 and cols[2].lower() != "weight"):
-        raise _err(path, hln, f"header '{','.join(cols)}': expected 'y_mm,z_mm' (or y_m/y_cm, optional ',weight')")
-    hu = {mm.group(2) for mm in m}
-    if len(hu) > 1:
-        raise _err(path, hln, f"header '{','.join(cols)}': y and z in different units")
-    hu = hu.pop()
-    if hu is None and units is None:
-        raise _err(path, hln, "header 'y,z' names no units and none were given (units='mm' or 'm')")
-    if hu is not None and units is not None and hu != units:
-        raise _err(path, hln, f"header says {hu}, but units='{units}' was given")
-    f = _LEN_UNITS[hu or units]
-    file_kind = meta.get("kind", (None, 0))[0]
-    if file_kind is not None:
-        file_kind = file_kind.lower()
-        if file_kind not in ("wheel", "rail"):
-            raise _err(path, meta["kind"][1], f"kind '{file_kind}' unknown (wheel, rail)")
-        if kind is not None and kind != file_kind:
-            raise _err(path, meta["kind"][1], f"a {file_kind} profile, but a {kind} profile is expected")
-    kind = kind or file_kind
-    if kind not in ("wheel", "rail"):
-        raise _err(path, hln, "kind unknown: pass kind='wheel' or 'rail' (or a '# kind: wheel' line)")
-    if len(rows) < 10:
-        raise _err(path, len(lines), f"only {len(rows)} points (at least 10 needed)")
-    lns = np.array([r[0] for r in rows])
-    arr = np.array([r[1] for r in rows])
-    y, z = arr[:, 0] / f, arr[:, 1] / f
-    w = arr[:, 2] if arr.shape[1] == 3 else None
-    d = np.diff(y)
-    sign = 1.0 if y[-1] > y[0] else -1.0
-    bad = np.nonzero(d * sign <= 0)[0]
-    if bad.size:
-        i = int(bad[0])
-        what = "duplicates the y of" if d[i] == 0 else "is out of order after"
-        raise _err(path, lns[i + 1], f"point y = {arr[i + 1, 0]:g} {what} line {lns[i]} (y must be strictly monotonic)")
-    if sign < 0:
-        y, z = y[::-1], z[::-1]
-        w = None if w is None else w[::-1]
-    return Profile(y=y, z=z, kind=kind, name=name or meta.get("name", (path.stem, 0))[0],
-                   source=f"CSV file {path}", weight=w)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -909,37 +514,6 @@ BUILTIN_PROFILES = {
 }
 
 
-def load_profile(path_or_name, kind: str | None = None, **kwargs) -> Profile:
-    """A profile from a file (``.prw``/``.prr`` SIMPACK, ``.csv``) or a built-in name (see
-    :data:`BUILTIN_PROFILES`, case-insensitive). ``kind`` is the kind expected (a mismatch is a
-    :class:`ProfileError`). A :class:`Profile` is returned as is (after the kind check)."""
-    if isinstance(path_or_name, Profile):
-        prof = path_or_name
-    else:
-        s = str(path_or_name)
-        p = Path(s)
-        ext = p.suffix.lower()
-        if ext in (".prw", ".prr"):
-            if not p.exists():
-                raise FileNotFoundError(f"{s}: no such profile file")
-            return read_simpack(p, kind=kind, **kwargs)
-        if ext == ".csv":
-            if not p.exists():
-                raise FileNotFoundError(f"{s}: no such profile file")
-            return read_csv_profile(p, kind=kind, **kwargs)
-        key = s.strip().lower().replace("-", "_")
-        if key in BUILTIN_PROFILES:
-            prof = BUILTIN_PROFILES[key]()
-        elif p.exists():
-            raise ProfileError(f"{s}:0: unknown profile file type '{p.suffix}' (.prw, .prr, .csv)")
-        else:
-            raise ProfileError(f"{s}:0: no such file and no built-in profile of that name "
-                               f"(built-in: {', '.join(BUILTIN_PROFILES)})")
-    if kind is not None and prof.kind != kind:
-        raise ProfileError(f"{prof.name}:0: a {prof.kind} profile, but a {kind} profile is expected")
-    return prof
-
-
 # ---------------------------------------------------------------------------------------------
 # Measurements
 # ---------------------------------------------------------------------------------------------
@@ -949,26 +523,41 @@ def _need(profile, kind):
         raise ProfileError(f"{profile.name or 'profile'}:0: needs a {kind} profile, got a {profile.kind}")
 
 
+def _extremum(profile: Profile, highest: bool, span: int, n: int) -> tuple[float, float]:
+    """(y, z) of the spline's lowest (or highest) point, searched on ``n`` points within
+    ``span`` points of the lowest (highest) profile point."""
+    pick = np.argmax if highest else np.argmin
+    i = int(pick(profile.z))
+    lo, hi = profile.y[max(i - span, 0)], profile.y[min(i + span, profile.n - 1)]
+    yy = np.linspace(lo, hi, n)
+    zz = np.asarray(profile.z_at(yy))
+    k = int(pick(zz))
+    return float(yy[k]), float(zz[k])
+
+
 def _tip(profile: Profile) -> tuple[float, float]:
     """Flange tip (y, z) of a wheel: the minimum of the spline near the lowest point."""
-    i = int(np.argmin(profile.z))
-    lo, hi = profile.y[max(i - 2, 0)], profile.y[min(i + 2, profile.n - 1)]
-    yy = np.linspace(lo, hi, 401)
-    zz = np.asarray(profile.z_at(yy))
-    k = int(np.argmin(zz))
-    return float(yy[k]), float(zz[k])
+    return _extremum(profile, False, 2, 401)
+
+
+def _crossing(profile: Profile, sel, level: float, last: bool = False) -> float | None:
+    """y where the spline crosses height ``level`` among the points ``sel`` (the first
+    crossing, or the last), or None."""
+    ys, zs = profile.y[sel], profile.z[sel] - level
+    idx = np.nonzero(np.diff(np.sign(zs)) != 0)[0]
+    if idx.size == 0:
+        return None
+    i = int(idx[-1] if last else idx[0])
+    f = lambda v: float(profile.z_at(v)) - level
+    return float(brentq(f, ys[i], ys[i + 1], xtol=1e-13))
 
 
 def _flank_y(profile: Profile, z_level: float, y_tip: float, y_end: float = 0.0) -> float:
     """y of the field-side flank (between the flange tip and y_end) at height z_level."""
-    sel = (profile.y > y_tip) & (profile.y < y_end)
-    ys, zs = profile.y[sel], profile.z[sel] - z_level
-    idx = np.nonzero(np.diff(np.sign(zs)) != 0)[0]
-    if idx.size == 0:
+    y = _crossing(profile, (profile.y > y_tip) & (profile.y < y_end), z_level)
+    if y is None:
         raise ProfileError(f"{profile.name or 'profile'}:0: the flank does not reach z = {z_level * 1e3:g} mm")
-    i = int(idx[0])
-    f = lambda v: float(profile.z_at(v)) - z_level
-    return float(brentq(f, ys[i], ys[i + 1], xtol=1e-13))
+    return y
 
 
 def flange_height(profile: Profile) -> float:
@@ -997,12 +586,7 @@ def flange_qr(profile: Profile) -> float:
 def top_of_rail(profile: Profile) -> tuple[float, float]:
     """Highest point (y, z) [m] of a rail profile (spline maximum)."""
     _need(profile, "rail")
-    i = int(np.argmax(profile.z))
-    lo, hi = profile.y[max(i - 3, 0)], profile.y[min(i + 3, profile.n - 1)]
-    yy = np.linspace(lo, hi, 2001)
-    zz = np.asarray(profile.z_at(yy))
-    k = int(np.argmax(zz))
-    return float(yy[k]), float(zz[k])
+    return _extremum(profile, True, 3, 2001)
 
 
 def head_width(profile: Profile, depth: float = 0.0143) -> float:
@@ -1010,17 +594,11 @@ def head_width(profile: Profile, depth: float = 0.0143) -> float:
     the R13/flank tangent points, 14.30 mm below the top)."""
     _need(profile, "rail")
     yt, zt = top_of_rail(profile)
-    level = zt - depth
-    f = lambda v: float(profile.z_at(v)) - level
-    out = []
-    for sel in (profile.y < yt, profile.y > yt):
-        ys, zs = profile.y[sel], profile.z[sel] - level
-        idx = np.nonzero(np.diff(np.sign(zs)) != 0)[0]
-        if idx.size == 0:
-            raise ProfileError(f"{profile.name or 'profile'}:0: the head does not reach {depth * 1e3:g} mm depth")
-        i = int(idx[-1] if sel[0] else idx[0])
-        out.append(brentq(f, ys[i], ys[i + 1], xtol=1e-13))
-    return float(out[1] - out[0])
+    gauge = _crossing(profile, profile.y < yt, zt - depth, last=True)
+    field = _crossing(profile, profile.y > yt, zt - depth)
+    if gauge is None or field is None:
+        raise ProfileError(f"{profile.name or 'profile'}:0: the head does not reach {depth * 1e3:g} mm depth")
+    return float(field - gauge)
 
 
 # ---------------------------------------------------------------------------------------------

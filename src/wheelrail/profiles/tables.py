@@ -28,11 +28,11 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
-import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ..contact.base import AbstractContactGeometry
 from ..contact.geometry import SIDE
 
 __all__ = ["ContactTables", "contact_tables", "ProfileGeometry", "catmull_rom", "geometry_from_tables",
@@ -132,9 +132,10 @@ def catmull_rom(x, x0, dx, values):
                   + (-p0 + 3 * p1 - 3 * p2 + p3) * t3)
 
 
-class ProfileGeometry(eqx.Module):
-    """Profile-based contact geometry with the interface of
-    :class:`~wheelrail.contact.geometry.ConicalWheel` (``tread``, ``flange``, ``r0``, ``b``).
+class ProfileGeometry(AbstractContactGeometry):
+    """Profile-based contact geometry
+    (:class:`~wheelrail.contact.base.AbstractContactGeometry`: ``tread``, ``flange``, ``r0``,
+    ``b``, ``flange_clearance``).
 
     Tables over the outward shift u on a uniform grid (``u0 + k·du``), optionally stacked over a
     grid of a wear parameter ``wear_grid`` (shape (n_w,); tables (n_w, n_u)); ``wear`` selects
@@ -178,6 +179,7 @@ class ProfileGeometry(eqx.Module):
 
     @property
     def flange_clearance(self):
+        """The flange-contact onset at the current wear [m]."""
         return self._onset()
 
 

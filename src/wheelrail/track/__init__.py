@@ -8,9 +8,9 @@ Imports only ``wheelrail._util``.
 from .irregularity import IrregularityError as IrregularityError
 from .irregularity import Irregularity as Irregularity
 from .irregularity import DEFAULT_TAPER as DEFAULT_TAPER
-from .irregularity import read_irregularity_csv as read_irregularity_csv
-from .irregularity import load_irregularity as load_irregularity
-from .irregularity import write_irregularity as write_irregularity
+from .irregularity import MIN_SAMPLES as MIN_SAMPLES
+from .irregularity import MAX_INTERVALS as MAX_INTERVALS
+from .irregularity import check_samples as check_samples
 from .irregularity import SPECTRA as SPECTRA
 from .irregularity import FRA_ALIGNMENT as FRA_ALIGNMENT
 from .irregularity import ERRI_ALIGNMENT as ERRI_ALIGNMENT

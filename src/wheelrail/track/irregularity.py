@@ -16,8 +16,9 @@ Where things live:
 * :class:`Irregularity` — an ``equinox.Module``: B-spline coefficients on a uniform internal
   grid, evaluated in pure JAX (``jit``/``vmap``/``grad`` friendly, also with respect to ``s``
   and to the amplitude multiplier ``scale``); :meth:`Irregularity.zero` is perfect track;
-* :func:`read_irregularity_csv`, :func:`load_irregularity`, :func:`write_irregularity` — the
-  CSV file (``s_m,y_mm`` or ``s_m,y_m``), refused with a one-line :class:`IrregularityError`;
+* :func:`check_samples` — the checks every set of samples passes (the CSV file itself,
+  ``s_m,y_mm`` or ``s_m,y_m``, is read and written by :mod:`wheelrail.io.irregularity_file`,
+  refused with a one-line :class:`IrregularityError`);
 * :func:`spectrum_psd`, :func:`generate_samples`, :func:`generate_irregularity` — the FRA
   classes 1–6 and ERRI B176 low/high alignment spectra and random samples of them;
 * :func:`estimate_psd` — Welch estimate in the same convention as :func:`spectrum_psd`.
@@ -101,21 +102,19 @@ from __future__ import annotations
 from .._util.errors import InputError
 
 import math
-import re
-from pathlib import Path
 
 import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-__all__ = [  # noqa: RUF022  (grouped: model, files, spectra)
+__all__ = [  # noqa: RUF022  (grouped: model, samples, spectra)
     "IrregularityError",
     "Irregularity",
     "DEFAULT_TAPER",
-    "read_irregularity_csv",
-    "load_irregularity",
-    "write_irregularity",
+    "MIN_SAMPLES",
+    "MAX_INTERVALS",
+    "check_samples",
     "SPECTRA",
     "FRA_ALIGNMENT",
     "ERRI_ALIGNMENT",
@@ -184,8 +183,8 @@ class Irregularity(eqx.Module):
     and spacing [m]), ``n`` (intervals), ``taper`` [m], ``source`` (file or spectrum),
     ``meta`` (metadata as (key, value) pairs).  The sampled range is ``[s0, s0 + n·ds]``.
 
-    Build with :meth:`from_samples`, :func:`load_irregularity`, :func:`generate_irregularity`
-    or :meth:`zero`.  Differentiate with respect to the amplitude with
+    Build with :meth:`from_samples`, :func:`wheelrail.io.irregularity_file.load_irregularity`,
+    :func:`generate_irregularity` or :meth:`zero`.  Differentiate with respect to the amplitude with
     ``jax.grad(lambda a: irr.with_scale(a).offset(s))``.
     """
 
@@ -212,7 +211,7 @@ class Irregularity(eqx.Module):
         """Irregularity through samples ``y`` [m] at distances ``s`` [m] (any spacing, strictly
         increasing, ≥ 4 finite samples).  ``ds`` is the internal grid spacing (default: the
         smallest sample spacing, which reproduces every sample exactly)."""
-        s, y = _check_samples(s, y, source or "samples")
+        s, y = check_samples(s, y, source or "samples")
         taper = float(taper)
         if not (math.isfinite(taper) and taper > 0.0):
             raise IrregularityError(f"taper must be a positive length in m (got {taper!r})")
@@ -309,7 +308,10 @@ class Irregularity(eqx.Module):
 # --------------------------------------------------------------------------------------------
 
 
-def _check_samples(s, y, name: str) -> tuple[np.ndarray, np.ndarray]:
+def check_samples(s, y, name: str) -> tuple[np.ndarray, np.ndarray]:
+    """``(s, y)`` as 1-D float arrays if they are of equal length, at least
+    :data:`MIN_SAMPLES`, finite and ``s`` strictly increasing; else :class:`IrregularityError`
+    naming ``name``."""
     s = np.asarray(s, dtype=float).ravel()
     y = np.asarray(y, dtype=float).ravel()
     if s.shape != y.shape:
@@ -425,198 +427,6 @@ def _fit_uniform_spline(s, y, ds, name):
         raise IrregularityError(
             f"{name}: cannot fit the uniform spline (residual {err:.3g} m); try another ds")
     return coef, a, h, n
-
-
-# --------------------------------------------------------------------------------------------
-# files
-# --------------------------------------------------------------------------------------------
-
-_NUMBER_RE = re.compile(r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
-_NONFINITE_RE = re.compile(r"[+-]?(?:nan|inf|infinity)", re.IGNORECASE)
-_NUMBER_UNIT_RE = re.compile(
-    r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?\s*[A-Za-zµ%°][A-Za-z0-9/%°µ ]*")
-_META_RE = re.compile(r"([A-Za-z][A-Za-z0-9_.\-]*)\s*:(?:\s+(.*))?")
-#: accepted columns -> factor to metres
-_S_COLUMNS = {"s_m": 1.0}
-_Y_COLUMNS = {"y_mm": 1e-3, "y_m": 1.0}
-_EXPECTED = "s_m and one of y_mm, y_m"
-
-
-def _one_line(text) -> str:
-    return " ".join(str(text).splitlines())
-
-
-def read_irregularity_csv(path) -> tuple[np.ndarray, np.ndarray, dict]:
-    """Read an irregularity file and return ``(s [m], y [m], meta)``.
-
-    Layout: optional metadata lines ``# key: value`` (other ``# …`` lines are comments, kept
-    under ``meta["comment"]``), then a header row naming exactly the columns ``s_m`` (distance
-    in metres) and ``y_mm`` *or* ``y_m`` (lateral offset in millimetres or metres; no other
-    units), then one row per sample; blank lines are skipped.  Cells are plain numbers.
-    ``s`` strictly increasing at any spacing, at least 4 samples, no NaN/inf.
-
-    Anything else raises :class:`IrregularityError`, one line: ``<file>: line N, column 'c':
-    what`` (line numbers as in the file, 1-based; the column where a cell or a header name is
-    at fault).
-    """
-    name = _one_line(str(path))
-
-    def fail(msg, line=None, column=None):
-        where = [w for w in (f"line {line}" if line is not None else None,
-                             f"column '{column}'" if column is not None else None) if w]
-        head = name + (": " + ", ".join(where) if where else "")
-        raise IrregularityError(_one_line(f"{head}: {msg}"))
-
-    p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8-sig")
-    except FileNotFoundError:
-        fail("file not found")
-    except IsADirectoryError:
-        fail("is a folder, not an irregularity file")
-    except UnicodeDecodeError:
-        fail("not UTF-8 text")
-    except OSError as exc:
-        fail(f"cannot open: {exc.strerror or exc}")
-    lines = text.splitlines()
-    meta: dict[str, str] = {}
-    meta_line: dict[str, int] = {}
-    i = 0
-    while i < len(lines):
-        raw = lines[i].strip()
-        if raw and not raw.startswith("#"):
-            break
-        if raw:
-            body = raw[1:].strip()
-            match = _META_RE.fullmatch(body)
-            if match and match.group(1).lower() != "comment":
-                key = match.group(1).lower()
-                if key in meta:
-                    fail(f"metadata '{key}' given twice (lines {meta_line[key]} and {i + 1})",
-                         line=i + 1)
-                meta[key], meta_line[key] = (match.group(2) or "").strip(), i + 1
-            elif body:
-                text_c = (match.group(2) or "") if match else body
-                meta["comment"] = f"{meta['comment']}\n{text_c}" if "comment" in meta else text_c
-        i += 1
-    if i == len(lines):
-        fail(f"no header row (expected columns {_EXPECTED}, then one row per sample)",
-             line=max(len(lines), 1))
-    hline = i + 1
-    names = [c.strip() for c in lines[i].split(",")]
-    for k, col in enumerate(names):
-        if not col:
-            fail(f"empty column name at position {k + 1} (expected {_EXPECTED})", line=hline)
-        if _NUMBER_RE.fullmatch(col):
-            fail(f"missing header row? column name {col!r} is a number (expected {_EXPECTED})",
-                 line=hline, column=col)
-        if names.index(col) != k:
-            fail(f"duplicate column (positions {names.index(col) + 1} and {k + 1})",
-                 line=hline, column=col)
-        if col not in _S_COLUMNS and col not in _Y_COLUMNS:
-            base = col.rpartition("_")[0] or col
-            hint = ("distance is given in metres: s_m" if base == "s"
-                    else "offset is given in mm or m: y_mm or y_m" if base == "y"
-                    else f"expected {_EXPECTED}")
-            fail(f"unknown column ({hint})", line=hline, column=col)
-    ycols = [c for c in names if c in _Y_COLUMNS]
-    if "s_m" not in names:
-        fail(f"missing column 's_m' (header is: {','.join(names)})", line=hline)
-    if not ycols:
-        fail(f"missing column 'y_mm' or 'y_m' (header is: {','.join(names)})", line=hline)
-    if len(ycols) > 1:
-        fail("the offset is given twice (y_mm and y_m); keep one unit", line=hline,
-             column=ycols[1])
-    js, jy, ycol = names.index("s_m"), names.index(ycols[0]), ycols[0]
-    ss: list[float] = []
-    ys: list[float] = []
-    prev_line = hline
-    last_line = hline
-    for k in range(hline, len(lines)):
-        raw = lines[k].strip()
-        line = k + 1
-        if not raw:
-            continue
-        if raw.startswith("#"):
-            fail("comment/metadata lines must come before the header row", line=line)
-        cells = [c.strip() for c in lines[k].split(",")]
-        if len(cells) != len(names):
-            fail(f"row has {len(cells)} field(s) but the header has {len(names)} "
-                 f"({','.join(names)})", line=line)
-        vals = []
-        for j, col in ((js, "s_m"), (jy, ycol)):
-            cell = cells[j]
-            if _NUMBER_RE.fullmatch(cell):
-                v = float(cell)
-                if not math.isfinite(v):
-                    fail(f"number too large ({cell[:20]})", line=line, column=col)
-            elif not cell:
-                fail("missing value", line=line, column=col)
-            elif _NONFINITE_RE.fullmatch(cell):
-                what = "NaN" if "nan" in cell.lower() else "infinite value"
-                fail(f"{what} ({cell}): every cell must be a finite number", line=line,
-                     column=col)
-            elif _NUMBER_UNIT_RE.fullmatch(cell):
-                fail(f"{cell!r} is not a plain number; units belong in the header "
-                     f"({_EXPECTED})", line=line, column=col)
-            else:
-                fail(f"{cell!r} is not a plain number", line=line, column=col)
-            vals.append(v)
-        if ss and vals[0] <= ss[-1]:
-            what = "duplicated" if vals[0] == ss[-1] else "not increasing:"
-            fail(f"s {what} {cells[js]} after {ss[-1]!r} on line {prev_line} (s must be "
-                 f"strictly increasing)", line=line, column="s_m")
-        ss.append(vals[0])
-        ys.append(vals[1])
-        prev_line = last_line = line
-    if len(ss) < MIN_SAMPLES:
-        fail(f"only {len(ss)} sample row(s); at least {MIN_SAMPLES} are needed",
-             line=last_line)
-    return np.asarray(ss), np.asarray(ys) * _Y_COLUMNS[ycol], meta
-
-
-def load_irregularity(path, *, ds: float | None = None, taper: float = DEFAULT_TAPER,
-                      scale=1.0) -> Irregularity:
-    """:class:`Irregularity` from a CSV file (:func:`read_irregularity_csv`); ``ds`` is the
-    internal grid spacing (default: the smallest sample spacing — every sample reproduced)."""
-    s, y, meta = read_irregularity_csv(path)
-    name = _one_line(str(path))
-    try:
-        return Irregularity.from_samples(s, y, ds=ds, taper=taper, scale=scale, source=name,
-                                         meta=meta)
-    except IrregularityError as exc:
-        msg = str(exc)
-        raise IrregularityError(msg if msg.startswith(name) else f"{name}: {msg}") from None
-
-
-def _num(v: float) -> str:
-    return repr(float(f"{v:.15g}"))
-
-
-def write_irregularity(path, s, y, *, units: str = "mm", meta=None) -> None:
-    """Write samples ``y`` [m] at ``s`` [m] as ``s_m,y_mm`` (``units="mm"``) or ``s_m,y_m``,
-    with optional metadata ``{key: value}`` as ``# key: value`` lines; atomic (temporary file
-    and rename).  Numbers are written to 15 significant digits (shortest form), so reading
-    back reproduces s and y to ~1e-15 relative."""
-    from .._util.files import atomic_write
-
-    s, y = _check_samples(s, y, _one_line(str(path)))
-    if units not in ("mm", "m"):
-        raise IrregularityError(f"units must be 'mm' or 'm' (got {units!r})")
-    factor = 1e3 if units == "mm" else 1.0
-    items = list((meta or {}).items())
-    for k, v in items:
-        if not re.fullmatch(r"[A-Za-z][A-Za-z0-9_.\-]*", str(k)) or str(k).lower() == "comment":
-            raise IrregularityError(f"metadata key {k!r} is not a plain name")
-
-    def _write(fh):
-        for k, v in items:
-            fh.write(f"# {k}: {_one_line(v)}\n")
-        fh.write(f"s_m,y_{units}\n")
-        for si, yi in zip(s.tolist(), (y * factor).tolist()):
-            fh.write(f"{_num(si)},{_num(yi)}\n")
-
-    atomic_write(path, _write)
 
 
 # --------------------------------------------------------------------------------------------

@@ -1,0 +1,235 @@
+"""The fit configuration file of ``wheelrail fit`` (TOML), and writing fitted values back into
+a vehicle file with its comments kept.
+
+Configuration (paths relative to the configuration file)::
+
+    [fit]
+    vehicle = "loco_2te116_worn"  # bundled name or path: start values, the model of dynamic
+                                  # fits, and the template of the fitted vehicle file
+    method = "lm"                 # lm | adam | lbfgs (the command line's --method overrides)
+    max_steps = 300
+    free = ["ax", "bx", ...]      # optional; default: every coefficient but the gauge
+                                  # (d_x, d_y, Ψ0), plus f0 when there are time histories
+    stages = [["cx", "cy", "f0"]] # optional preliminary fits of a few parameters, in order,
+                                  # each starting from the last (continuation for dynamic
+                                  # fits, whose loss is not convex far from the optimum)
+    learning_rate = 0.05          # Adam only
+    rtol = 1e-8                   # LM's Cauchy test / Adam's relative loss change
+    stall_rtol = 1e-6             # LM: converged when the loss falls by less than this
+                                  # (relative) over 20 accepted steps
+
+    [start]                       # optional start values overriding the vehicle's
+    cx = 0.003                    # parameters by short key or vehicle-file key (creep.cx)
+
+    [quasi_static]
+    curves = ["polach_dry.csv"]   # adhesion curves (docs/curve_format.md)
+
+    [dynamic]
+    histories = ["twin_10.csv", "twin_20.csv", "twin_30.csv"]  # time histories
+    signals = ["ws1.y", "ws1.psi", "ws1.w2.N2"]  # optional: default every shared signal
+    dt = "1 ms"                   # constant step of the solves (one compile for all speeds)
+
+Every value goes through the field readers of :mod:`wheelrail.io.fields`; an error is one line
+``<config path>: [section] key: problem`` raised as :class:`FitConfigError`. The run and its
+outputs: :func:`wheelrail.jobs.fit.run_fit_config`.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+
+from .._util.errors import InputError
+from ..analysis import identification as idf
+from .curves import load_adhesion_curve, load_time_history
+from .fields import (
+    POS,
+    check_keys,
+    check_rule,
+    choice,
+    did_you_mean,
+    integer,
+    load_vehicle_ref,
+    quantity,
+    shown,
+    table,
+    text,
+    vehicle_path,
+)
+from .toml import read_toml
+
+__all__ = ["FitConfigError", "FIT_KEYS", "METHODS", "load_fit_config", "update_toml_values"]
+
+
+class FitConfigError(InputError):
+    """A fit configuration that cannot be used (one line, naming the key)."""
+
+
+#: keys of the ``[fit]`` section
+FIT_KEYS = ("free", "learning_rate", "max_steps", "method", "rtol", "stages", "stall_rtol",
+            "vehicle")
+METHODS = ("lm", "adam", "lbfgs")
+SECTIONS = ("dynamic", "fit", "quasi_static", "start")
+DYNAMIC_KEYS = ("dt", "histories", "signals")
+
+
+def _names(raw, field: str, what: str, error) -> list[str]:
+    """A non-empty list of non-empty strings (file or parameter names)."""
+    if not isinstance(raw, list) or not raw:
+        raise error(f"{field}: must be a non-empty list of {what} (got {shown(raw)})")
+    return [text(v, f"{field}[{i}]", f"one of the {what}", error=error)
+            for i, v in enumerate(raw)]
+
+
+def _parameter(name: str, field: str, error) -> str:
+    """The short key (``cx``) of a parameter named by it or by its vehicle-file key
+    (``creep.cx``, ``flange.f0``), as sweeps and sensitivities name them."""
+    try:
+        return idf.fit_key(name)
+    except ValueError as err:
+        raise error(f"{field}: {err}") from None
+
+
+def load_fit_config(path) -> dict:
+    """Read and check a fit configuration; returns a dict with the resolved vehicle, the
+    loaded curves/histories and their stacked data (``quasi_static``:
+    :class:`~wheelrail.analysis.identification.QuasiStaticData` or None, ``dynamic``:
+    :class:`~wheelrail.analysis.identification.DynamicData` or None). Raises
+    :class:`FitConfigError` or :class:`wheelrail.io.curves.CurveError`."""
+    path = Path(path)
+    base = path.parent
+
+    def error(message):  # every message names the configuration file first
+        return FitConfigError(f"{path}: {message}")
+
+    doc = read_toml(path, FitConfigError)
+    for key in doc:
+        if key not in SECTIONS:
+            raise error(f"[{key}]: unknown section{did_you_mean(key, SECTIONS)} "
+                        f"(known: {', '.join(SECTIONS)})")
+    fit = table(doc, "fit", error=error) or {}
+    check_keys(fit, "[fit]", FIT_KEYS, error=error)
+    vpath = vehicle_path(fit.get("vehicle", "loco_2te116_worn"), "[fit] vehicle", base,
+                         error=error)
+    model = load_vehicle_ref(str(vpath), "[fit] vehicle", error=error)
+    method = choice(fit.get("method", "lm"), "[fit] method", METHODS, error=error)
+    max_steps = integer(fit.get("max_steps", 300), "[fit] max_steps", minimum=1, error=error)
+    positive = {key: quantity(fit[key], f"[fit] {key}", "dimensionless", POS, error=error)
+                for key in ("learning_rate", "rtol", "stall_rtol") if key in fit}
+    try:
+        start = idf.model_parameters(model)
+    except ValueError as err:
+        raise error(f"[fit] vehicle: {err}") from None
+    start_doc = {}
+    for key, raw in (table(doc, "start", error=error) or {}).items():
+        if isinstance(raw, dict):  # creep.cx = 0.003 is the table {creep = {cx = 0.003}}
+            start_doc.update({f"{key}.{sub}": v for sub, v in raw.items()})
+        else:
+            start_doc[key] = raw
+    for key, raw in start_doc.items():
+        name = _parameter(key, f"[start] {key}", error)
+        val = quantity(raw, f"[start] {key}", "dimensionless", POS, error=error)
+        if name in idf.BOUNDS:
+            check_rule(f"[start] {key}", val, idf.BOUNDS[name], raw, error=error)
+        start[name] = val
+
+    def files(section, key):
+        sec = table(doc, section, error=error)
+        if sec is None:
+            return []
+        return [base / p for p in _names(sec.get(key), f"[{section}] {key}", "file names",
+                                         error)]
+
+    check_keys(table(doc, "quasi_static", error=error) or {}, "[quasi_static]", ("curves",),
+               error=error)
+    curves = [load_adhesion_curve(p) for p in files("quasi_static", "curves")]
+    histories = [load_time_history(p) for p in files("dynamic", "histories")]
+    if not curves and not histories:
+        raise error("no data: give [quasi_static] curves or [dynamic] histories")
+    dyn = table(doc, "dynamic", error=error) or {}
+    check_keys(dyn, "[dynamic]", DYNAMIC_KEYS, error=error)
+    signals = dyn.get("signals")
+    if signals is not None:
+        signals = _names(signals, "[dynamic] signals", "signal names", error)
+    raw_dt = dyn.get("dt", "1 ms")
+    dt = quantity(raw_dt, "[dynamic] dt", "time", POS, error=error)
+    if not dt <= 0.01:
+        raise error(f"[dynamic] dt: must lie in (0, 10 ms] (got {shown(raw_dt)})")
+    free = fit.get("free")
+    if free is not None:
+        free = [_parameter(f, "[fit] free", error)
+                for f in _names(free, "[fit] free", "parameter names", error)]
+        if "f0" in free and not histories:
+            raise error("[fit] free: f0 needs [dynamic] histories (adhesion curves do not "
+                        "depend on it)")
+    try:
+        space = idf.default_space(start, dynamic=bool(histories), free=free)
+    except ValueError as err:
+        raise error(f"[fit] free: {err}") from None
+    stages = fit.get("stages", [])
+    if not isinstance(stages, list):
+        raise error(f"[fit] stages: must be a list of non-empty lists of parameter names "
+                    f"(got {shown(stages)})")
+    stages = [tuple(_parameter(n, f"[fit] stages[{i}]", error)
+                    for n in _names(st, f"[fit] stages[{i}]", "parameter names", error))
+              for i, st in enumerate(stages)]
+    for st in stages:
+        for n in st:
+            if n not in space.free:
+                raise error(f"[fit] stages: '{n}' is not a free parameter of the fit")
+    qs_data = idf.quasi_static_data(curves) if curves else None
+    dyn_data = None
+    if histories:
+        try:
+            dyn_data = idf.dynamic_data(model, histories, signals=signals, dt=dt)
+        except (ValueError, KeyError) as err:
+            raise error(f"[dynamic] {err}") from None
+    return {"path": path, "vehicle_path": Path(vpath), "model": model, "method": method,
+            "max_steps": max_steps, "learning_rate": positive.get("learning_rate", 0.05),
+            "rtol": positive.get("rtol", 1e-8), "start": start, "space": space,
+            "stall_rtol": positive.get("stall_rtol", idf.STALL_RTOL),
+            "stages": stages, "curves": curves, "histories": histories,
+            "quasi_static": qs_data, "dynamic": dyn_data}
+
+
+def update_toml_values(text: str, section: str, values: dict) -> str:
+    """Replace ``key = value`` lines of ``[section]`` in a TOML text (comments kept); keys not
+    present are added at the end of the section."""
+    lines = text.splitlines(keepends=True)
+    out, current, done, insert_at = [], None, set(), None
+    pat = re.compile(r"^(\s*)([A-Za-z0-9_]+)(\s*=\s*)([^#\n]*?)(\s*#.*)?(\r?\n)?$")
+    for line in lines:
+        head = re.match(r"^\s*\[([^\]]+)\]", line)
+        if head:
+            if current == section:
+                insert_at = len(out)
+            current = head.group(1).strip()
+        elif current == section:
+            m = pat.match(line)
+            if m and m.group(2) in values:
+                key = m.group(2)
+                comment = m.group(5) or ""
+                new_val = _fmt(values[key])
+                pad = " " * max(1, len(m.group(4)) - len(new_val)) if comment else ""
+                line = f"{m.group(1)}{key}{m.group(3)}{new_val}{pad if comment else ''}{comment}{m.group(6) or ''}"
+                done.add(key)
+        out.append(line)
+    if current == section and insert_at is None:
+        insert_at = len(out)
+    missing = [k for k in values if k not in done]
+    if missing:
+        if insert_at is None:
+            out.append(f"\n[{section}]\n")
+            insert_at = len(out)
+        while insert_at > 0 and out[insert_at - 1].strip() == "":
+            insert_at -= 1
+        add = [f"{k} = {_fmt(values[k])}\n" for k in missing]
+        out[insert_at:insert_at] = add
+    return "".join(out)
+
+
+def _fmt(v) -> str:
+    if isinstance(v, str):
+        return json.dumps(v)
+    return f"{float(v):.10g}"

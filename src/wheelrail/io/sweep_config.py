@@ -1,0 +1,174 @@
+"""The sweep configuration file (``[sweep]``, ``[sweep.grid]``, ``[sweep.init]``; see
+``docs/sweep_format.md``) and its validating reader.
+
+Grid axes are ``speed`` and vehicle parameters by their vehicle-file keys
+(:mod:`wheelrail.dynamics.parameters`); each value takes the unit of its parameter's dimension.
+Every name and value is checked here, from the vehicle's structure, before anything is
+compiled; an error is one line naming the file and the key (:class:`SweepConfigError`).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .._util.errors import InputError
+from ..analysis.sweep import DEFAULT_KICK, DEFAULT_METRICS, DEFAULT_SAVE_HZ, METRICS, grid
+from ..dynamics.parameters import ParameterError, resolve
+from .fields import POS, boolean, check_keys, choice, integer, load_vehicle_ref, quantity, text
+from .toml import read_section
+
+__all__ = ["SweepConfigError", "SWEEP_KEYS", "SOLVERS", "load_sweep_config"]
+
+
+class SweepConfigError(InputError):
+    """A sweep configuration that cannot be used (one line, naming the key)."""
+
+
+SWEEP_KEYS = {
+    "vehicle", "t_end", "settle", "backend", "chunk_size", "memory_limit_mb", "histories",
+    "metrics", "solver", "dt", "rtol", "atol", "max_steps", "save_hz", "kick", "speed",
+    "n_workers", "scheduler", "grid", "init", "threads",
+}
+SOLVERS = ("tsit5", "dopri5", "kvaerno5", "kvaerno3", "auto")
+_AXIS_KEYS = ("from", "to", "n")
+_STATE_DIMENSIONS = {"y": "length", "psi": "angle", "vy": "speed"}
+_E = SweepConfigError
+
+
+def _state_dimension(name: str):
+    return _STATE_DIMENSIONS.get(name.rsplit(".", 1)[-1])
+
+
+def _axis(name: str, spec, where: str, dim) -> np.ndarray:
+    """The values of one ``[sweep.grid]`` axis: a list, one value, or ``{from, to, n}``."""
+    if isinstance(spec, dict):
+        check_keys(spec, where, _AXIS_KEYS, error=_E, hint=" (an axis range has from, to, n)")
+        for key in _AXIS_KEYS:
+            if key not in spec:
+                raise _E(f"{where}: missing '{key}' (an axis range has from, to, n)")
+        n = spec["n"]
+        if not isinstance(n, int) or isinstance(n, bool) or n < 1:
+            raise _E(f"{where}: n must be an integer >= 1 (got {n!r}); an empty range has no "
+                    "points")
+        lo = quantity(spec["from"], f"{where} from", dim, error=_E)
+        hi = quantity(spec["to"], f"{where} to", dim, error=_E)
+        return np.linspace(lo, hi, n)
+    if isinstance(spec, list):
+        if not spec:
+            raise _E(f"{where}: empty list (give at least one value)")
+        return np.asarray([quantity(v, f"{where}[{i}]", dim, error=_E) for i, v in enumerate(spec)])
+    if isinstance(spec, (int, float, str)) and not isinstance(spec, bool):
+        return np.asarray([quantity(spec, where, dim, error=_E)])
+    raise _E(f"{where}: expected a list of values or {{ from, to, n }}")
+
+
+def load_sweep_config(path) -> dict:
+    """Read and check a sweep configuration (see ``docs/sweep_format.md``). Returns the
+    resolved settings: ``model``, ``points`` (a :class:`~wheelrail.analysis.sweep.Grid`),
+    ``t_end`` … and ``raw`` (the parsed TOML). Raises :class:`SweepConfigError` (one line)."""
+    path = Path(path)
+    sw = read_section(path, "sweep", SWEEP_KEYS, _E)
+    where = f"{path}: [sweep]"
+    vehicle = sw.get("vehicle", "loco_2te116_worn")
+    model = load_vehicle_ref(vehicle, f"{where} vehicle", path.parent, error=_E)
+    if "t_end" not in sw:
+        raise _E(f"{where} t_end: missing (e.g. t_end = \"10 s\")")
+    t_end = quantity(sw["t_end"], f"{where} t_end", "time", POS, error=_E)
+    settle = None
+    if "settle" in sw:
+        settle = quantity(sw["settle"], f"{where} settle", "time", error=_E)
+        if not 0 <= settle < t_end:
+            raise _E(f"{where} settle: must lie in [0, t_end) (got {settle:g} s with t_end "
+                    f"{t_end:g} s)")
+    backend = choice(sw.get("backend", "local"), f"{where} backend", ("local", "dask"), error=_E)
+
+    def count(key, default, minimum):
+        val = sw.get(key, default)
+        return None if val is None else integer(val, f"{where} {key}", minimum, error=_E)
+
+    def positive(key, default, dimension="dimensionless"):
+        if key not in sw:
+            return default
+        return quantity(sw[key], f"{where} {key}", dimension, POS, error=_E)
+
+    chunk_size = count("chunk_size", None, 0)
+    max_steps = count("max_steps", 200_000, 1)
+    n_workers = count("n_workers", 2, 1)
+    threads = count("threads", None, 1)
+    memory_limit_mb = positive("memory_limit_mb", 2000.0)
+    rtol = positive("rtol", 1e-6)
+    atol = positive("atol", 1e-8)
+    save_hz = positive("save_hz", DEFAULT_SAVE_HZ)
+    dt = positive("dt", None, "time")
+    if dt is not None and dt > t_end:
+        raise _E(f"{where} dt: must not exceed t_end")
+    histories = boolean(sw.get("histories", False), f"{where} histories", error=_E)
+    metrics = sw.get("metrics", list(DEFAULT_METRICS))
+    if (not isinstance(metrics, list) or not metrics
+            or not all(isinstance(m, str) for m in metrics)):
+        raise _E(f"{where} metrics: must be a non-empty list of names")
+    for m in metrics:
+        choice(m, f"{where} metrics", tuple(METRICS), error=_E)
+    solver = choice(sw.get("solver", "tsit5"), f"{where} solver", SOLVERS, error=_E)
+    scheduler = sw.get("scheduler")
+    if scheduler is not None:
+        text(scheduler, f"{where} scheduler", "an address string", error=_E)
+        if backend != "dask":
+            raise _E(f"{where} scheduler: only with backend = \"dask\"")
+    # grid: every name resolved now, from the vehicle's structure (nothing is compiled)
+    g = sw.get("grid")
+    if not isinstance(g, dict) or not g:
+        raise _E(f"{where}.grid: missing or empty (e.g. speed = {{ from = \"10 m/s\", to = "
+                f"\"40 m/s\", n = 16 }})")
+    axes = {}
+    for name, spec in g.items():
+        aw = f"{where}.grid {name}"
+        dim = "speed"
+        if name != "speed":
+            try:
+                dim = resolve(model, name).dimension
+            except ParameterError as err:
+                raise _E(f"{aw}: {err}") from None
+        vals = _axis(name, spec, aw, dim)
+        if name == "speed" and np.any(vals <= 0):
+            raise _E(f"{aw}: speeds must be > 0 m/s")
+        axes[name] = vals
+    if "speed" in sw:
+        if "speed" in axes:
+            raise _E(f"{where} speed: given both as a key and as a grid axis")
+        axes["speed"] = np.asarray([quantity(sw["speed"], f"{where} speed", "speed", POS,
+                                             error=_E)])
+    if "speed" not in axes:
+        raise _E(f"{where}.grid: no speed axis (add speed = [...] to [sweep.grid] or speed = "
+                f"\"30 m/s\" to [sweep])")
+    points = grid(axes)
+    # initial state
+    names = model.state_names()
+    if "init" in sw:
+        if "kick" in sw:
+            raise _E(f"{where} kick: give either kick or [sweep.init], not both")
+        raw_init = sw["init"]
+        if not isinstance(raw_init, dict):
+            raise _E(f"{where}.init: must be a table of state = value")
+        init = {}
+        for k, v in raw_init.items():
+            if k not in names:
+                raise _E(f"{where}.init {k}: unknown state (known: {', '.join(names)})")
+            init[k] = quantity(v, f"{where}.init {k}", _state_dimension(k), error=_E)
+    else:
+        from ..dynamics.initial import lateral_kick
+
+        kick = (quantity(sw["kick"], f"{where} kick", "length", error=_E) if "kick" in sw
+                else DEFAULT_KICK)
+        init = lateral_kick(model, kick)
+    n_points = len(points["speed"])
+    if n_points > 10_000_000:
+        raise _E(f"{where}.grid: {n_points} points is too many (at most 10^7)")
+    return {"model": model, "vehicle": vehicle, "points": points, "t_end": t_end,
+            "settle": settle, "backend": backend, "chunk_size": chunk_size,
+            "memory_limit_mb": memory_limit_mb, "histories": histories, "metrics": metrics,
+            "solver": solver, "dt": dt, "rtol": rtol, "atol": atol, "max_steps": max_steps,
+            "save_hz": save_hz, "init": init, "n_workers": n_workers, "scheduler": scheduler,
+            "threads": threads, "raw": {"sweep": sw}, "path": str(path)}

@@ -1,0 +1,97 @@
+"""The output files of a sweep (``docs/sweep_format.md``): ``sweep.csv`` (one row per point),
+``sweep.json`` (info, metric definitions, the table as columns; NaN as null) and
+``sweep_histories.npz`` (``t``, ``ws1_y`` and the grid columns). The text and bytes are made
+first and written afterwards, each file through a temporary file."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+from pathlib import Path
+
+import numpy as np
+
+from .._util.files import atomic_write, json_safe
+from ..analysis.sweep import METRICS, SweepResult
+
+__all__ = ["sweep_csv_text", "sweep_document", "sweep_json_text", "sweep_histories_bytes",
+           "write_sweep_csv", "write_sweep_json", "write_sweep_files"]
+
+
+def _csv_cell(v):
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        return f"{v:.12g}"
+    return v
+
+
+def sweep_csv_text(result: SweepResult) -> str:
+    """The table as CSV: a header of column names, one row per point (SI units; booleans as
+    ``true``/``false``, floats with 12 significant digits)."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    names = list(result.table)
+    w.writerow(names)
+    for row in result.rows():
+        w.writerow([_csv_cell(row[k]) for k in names])
+    return buf.getvalue()
+
+
+def sweep_document(result: SweepResult, extra: dict | None = None) -> dict:
+    """The JSON document: point counts, axes, metric definitions, ``info``, the ``extra``
+    entries at the top level, and the table as columns (non-finite numbers as None)."""
+    doc = {"n_points": result.n_points, "n_failed": result.n_failed, "axes": list(result.axes),
+           "metrics": {m: METRICS[m] for m in result.metrics}, "info": result.info}
+    if extra:
+        doc.update(extra)
+    doc["columns"] = result.columns()
+    return json_safe(doc)
+
+
+def sweep_json_text(result: SweepResult, extra: dict | None = None) -> str:
+    """:func:`sweep_document` as strict JSON text."""
+    return json.dumps(sweep_document(result, extra), indent=1, allow_nan=False, default=str)
+
+
+def sweep_histories_bytes(result: SweepResult) -> bytes:
+    """The saved ``ws1.y`` of every point as a compressed ``.npz``: ``t``, ``ws1_y`` (points ×
+    saved times) and the grid columns."""
+    if result.histories is None:
+        raise ValueError("the sweep kept no histories (run it with keep_histories=True)")
+    buf = io.BytesIO()
+    np.savez_compressed(buf, t=result.histories["t"], ws1_y=result.histories["ws1.y"],
+                        **{k: np.asarray(result.table[k]) for k in result.axes})
+    return buf.getvalue()
+
+
+def write_sweep_csv(path, result: SweepResult) -> None:
+    """Write :func:`sweep_csv_text` to ``path`` (all or nothing)."""
+    text = sweep_csv_text(result)
+    atomic_write(path, lambda fh: fh.write(text))
+
+
+def write_sweep_json(path, result: SweepResult, extra: dict | None = None) -> None:
+    """Write :func:`sweep_json_text` to ``path`` (all or nothing)."""
+    text = sweep_json_text(result, extra)
+    atomic_write(path, lambda fh: fh.write(text))
+
+
+def write_sweep_files(out_dir, result: SweepResult, extra: dict | None = None,
+                      figure_png: bytes | None = None) -> dict:
+    """Write ``sweep.csv``, ``sweep.json``, ``sweep.png`` (the figure's PNG bytes, if given)
+    and, when the result has histories, ``sweep_histories.npz`` into ``out_dir``: every file's
+    content is made before the first is written. Returns the paths by kind."""
+    out = Path(out_dir)
+    files = {}
+    if result.histories is not None:
+        files["histories"] = (out / "sweep_histories.npz", sweep_histories_bytes(result), "wb")
+    if figure_png is not None:
+        files["figure"] = (out / "sweep.png", figure_png, "wb")
+    files["csv"] = (out / "sweep.csv", sweep_csv_text(result), "w")
+    files["json"] = (out / "sweep.json", sweep_json_text(result, extra), "w")
+    out.mkdir(parents=True, exist_ok=True)
+    for path, content, mode in files.values():
+        atomic_write(path, lambda fh, c=content: fh.write(c), mode=mode)
+    return {k: v[0] for k, v in files.items()}

@@ -1,0 +1,70 @@
+"""The figure of a sweep (``sweep.png``): each metric against the first grid axis, in SI units."""
+
+from __future__ import annotations
+
+import math
+import re
+
+import numpy as np
+
+from ..analysis.sweep import METRICS, SweepResult
+
+__all__ = ["plot_sweep", "axis_label"]
+
+
+def axis_label(result: SweepResult, name: str) -> str:
+    """Axis label with the SI unit of a metric or a parameter column: ``speed, m/s``,
+    ``max_N2, N``; dimensionless ones have none."""
+    if name in METRICS:
+        found = re.search(r"\[([^\]]+)\]", METRICS[name])
+        unit = found.group(1) if found else ""
+    else:
+        unit = result.units.get(name, "")
+    return f"{name}, {unit}" if unit and unit != "-" else name
+
+
+def plot_sweep(result: SweepResult, metrics=None):
+    """Each metric against the first axis, one line per value of the second axis (the maximum
+    over any further axes; failed points leave gaps). Returns a matplotlib figure."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    metrics = [m for m in (metrics or result.metrics)]
+    tab = result.table
+    x_name = result.axes[0]
+    g_name = result.axes[1] if len(result.axes) > 1 else None
+    rest = result.axes[2:]
+    ncols = 2 if len(metrics) > 1 else 1
+    nrows = math.ceil(len(metrics) / ncols)
+    fig, axs = plt.subplots(nrows, ncols, figsize=(6.0 * ncols, 3.4 * nrows), squeeze=False)
+    x_all = np.asarray(tab[x_name], dtype=float)
+    groups = [None] if g_name is None else list(np.unique(np.asarray(tab[g_name], dtype=float)))
+    for ax, m in zip(axs.ravel(), metrics):
+        val = np.asarray(tab[m], dtype=float)
+        for g in groups[:12]:
+            sel = np.ones(x_all.size, bool) if g is None else np.asarray(tab[g_name]) == g
+            xs = np.unique(x_all[sel])
+            ys = []
+            for x in xs:
+                v = val[sel & (x_all == x)]
+                ys.append(np.nan if np.all(np.isnan(v)) else np.nanmax(v))
+            label = None if g is None else f"{g_name} = {g:g}"
+            ax.plot(xs, ys, marker="o", ms=3, label=label)
+        ax.set_xlabel(axis_label(result, x_name))
+        ax.set_ylabel(axis_label(result, m))
+        ax.set_title(METRICS[m].split(" [")[0], fontsize=8)
+        ax.grid(True, alpha=0.3)
+        if g_name is not None and len(groups) > 1:
+            ax.legend(fontsize=7)
+    for ax in axs.ravel()[len(metrics):]:
+        ax.set_visible(False)
+    title = f"sweep of {result.info.get('vehicle', 'vehicle')}: {result.n_points} points"
+    if rest:
+        title += f" (max over {', '.join(rest)})"
+    if result.n_failed:
+        title += f", {result.n_failed} failed"
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return fig
