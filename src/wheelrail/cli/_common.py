@@ -8,7 +8,19 @@ import math
 
 from .._util.errors import InputError
 
-__all__ = ["InputError", "Parser", "positive", "count", "load_vehicle", "parse_init"]
+__all__ = [
+    "InputError",
+    "Parser",
+    "positive",
+    "count",
+    "load_vehicle",
+    "parse_init",
+    "add_command",
+    "add_vehicle",
+    "add_speed",
+    "add_config",
+]
+
 
 class Parser(argparse.ArgumentParser):
     """argparse with one-line errors (no usage dump): ``wheelrail …: error: …``, status 2."""
@@ -26,6 +38,7 @@ def positive(name):
         if not math.isfinite(val) or val <= 0:
             raise argparse.ArgumentTypeError(f"must be a finite number > 0 (got {text})")
         return val
+
     return parse
 
 
@@ -38,6 +51,7 @@ def count(name, minimum):
         if val < minimum:
             raise argparse.ArgumentTypeError(f"must be >= {minimum} (got {val})")
         return val
+
     return parse
 
 
@@ -75,3 +89,28 @@ def parse_init(items, model):
     return init
 
 
+def add_command(sub, func, name: str, **kwargs):
+    """Register the subcommand ``name`` (argparse ``help=``, ``description=`` in ``kwargs``)
+    that runs ``func(args)``; returns its parser for the arguments."""
+    p = sub.add_parser(name, **kwargs)
+    p.set_defaults(func=func)
+    return p
+
+
+def add_vehicle(p) -> None:
+    """The positional VEHICLE: a vehicle file or a bundled name."""
+    p.add_argument(
+        "vehicle",
+        metavar="VEHICLE",
+        help="vehicle TOML file (docs/vehicle_format.md) or bundled name",
+    )
+
+
+def add_speed(p) -> None:
+    """``--speed V`` in m/s, required and > 0."""
+    p.add_argument("--speed", type=positive("--speed"), required=True, help="running speed, m/s")
+
+
+def add_config(p, page: str) -> None:
+    """The positional CONFIG.toml, documented on ``page``."""
+    p.add_argument("config", metavar="CONFIG.toml", help=f"configuration file ({page})")

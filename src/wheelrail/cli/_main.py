@@ -20,11 +20,11 @@ def build_parser() -> Parser:
     p = Parser(
         prog="wheelrail",
         description="Differentiable lateral dynamics of railway vehicles with two-point "
-                    "wheel-rail contact. VEHICLE is a TOML file (docs/vehicle_format.md) or a "
-                    "bundled name: loco_2te116_worn, loco_2te116_new, wheelset_free, "
-                    "wheelset_elastic, bogie_rigid_3axle.")
-    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND",
-                           parser_class=Parser)
+        "wheel-rail contact. VEHICLE is a TOML file (docs/vehicle_format.md) or a "
+        "bundled name: loco_2te116_worn, loco_2te116_new, wheelset_free, "
+        "wheelset_elastic, bogie_rigid_3axle.",
+    )
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=Parser)
 
     for group in (run, profiles, fit, turnout, sweep, sensitivity, critical_speed):
         group.register(sub)

@@ -2,47 +2,86 @@
 
 from __future__ import annotations
 
-from ._common import InputError, load_vehicle, positive
+from ._common import InputError, add_command, add_vehicle, load_vehicle, positive
 
 __all__ = ["cmd_critical_speed", "register"]
 
 
 def register(subparsers):
     """Register ``wheelrail critical-speed VEHICLE --out DIR`` on the CLI's subparsers."""
-    p = subparsers.add_parser(
-        "critical-speed", help="nonlinear critical speed (limit cycles) beside the linear one",
+    p = add_command(
+        subparsers,
+        cmd_critical_speed,
+        "critical-speed",
+        help="nonlinear critical speed (limit cycles) beside the linear one",
         description="Decreasing-speed sweep from a large perturbation (flange contact), "
-                    "vmapped over the speeds; the nonlinear critical speed is the lowest speed "
-                    "at which a limit cycle persists (amplitude of ws1.y above the threshold and "
-                    "not decaying between the last two windows), refined by bisection. Writes "
-                    "DIR/critical_speed.json and DIR/bifurcation.png (amplitude against speed "
-                    "with the linear critical speed); --map also DIR/stability_map.png.")
-    p.add_argument("vehicle", metavar="VEHICLE")
+        "vmapped over the speeds; the nonlinear critical speed is the lowest speed "
+        "at which a limit cycle persists (amplitude of ws1.y above the threshold and "
+        "not decaying between the last two windows), refined by bisection. Writes "
+        "DIR/critical_speed.json and DIR/bifurcation.png (amplitude against speed "
+        "with the linear critical speed); --map also DIR/stability_map.png.",
+    )
+    add_vehicle(p)
     p.add_argument("--out", required=True, help="output folder")
-    p.add_argument("--v-min", type=positive("--v-min"), default=10.0, help="lowest speed, m/s (default 10)")
-    p.add_argument("--v-max", type=positive("--v-max"), default=50.0, help="highest speed, m/s (default 50)")
+    p.add_argument(
+        "--v-min", type=positive("--v-min"), default=10.0, help="lowest speed, m/s (default 10)"
+    )
+    p.add_argument(
+        "--v-max", type=positive("--v-max"), default=50.0, help="highest speed, m/s (default 50)"
+    )
     p.add_argument("--n", type=int, default=21, help="speeds in the sweep (>= 2, default 21)")
-    p.add_argument("--t-end", type=positive("--t-end"), default=40.0, help="duration of each run, s (default 40)")
-    p.add_argument("--window", type=positive("--window"), default=None,
-                   help="length of each of the two measuring windows, s (default t_end/6)")
-    p.add_argument("--kick", type=positive("--kick"), default=None,
-                   help="initial lateral displacement of the leading bogie and its wheelsets, m "
-                        "(default: flange clearance + 1 mm)")
-    p.add_argument("--threshold", type=positive("--threshold"), default=1e-3,
-                   help="limit-cycle amplitude threshold, m (default 0.001)")
-    p.add_argument("--tol", type=positive("--tol"), default=0.1,
-                   help="width to which the bracket is bisected, m/s (default 0.1)")
-    p.add_argument("--fixed-dt", type=positive("--fixed-dt"), default=None,
-                   help="constant step, s (default: adaptive Tsit5)")
-    p.add_argument("--mode", choices=("any", "bogie"), default="any",
-                   help="which instabilities count: any limit cycle and mode (default), or only "
-                        "the running gear's (bogie/wheelset hunting; carbody modes, in which the "
-                        "carbody moves at the pivots at least half as much as ws1, are reported "
-                        "but not counted)")
-    p.add_argument("--map", action="store_true",
-                   help="also write the linear stability map over speed and conicity (conical wheels)")
+    p.add_argument(
+        "--t-end",
+        type=positive("--t-end"),
+        default=40.0,
+        help="duration of each run, s (default 40)",
+    )
+    p.add_argument(
+        "--window",
+        type=positive("--window"),
+        default=None,
+        help="length of each of the two measuring windows, s (default t_end/6)",
+    )
+    p.add_argument(
+        "--kick",
+        type=positive("--kick"),
+        default=None,
+        help="initial lateral displacement of the leading bogie and its wheelsets, m "
+        "(default: flange clearance + 1 mm)",
+    )
+    p.add_argument(
+        "--threshold",
+        type=positive("--threshold"),
+        default=1e-3,
+        help="limit-cycle amplitude threshold, m (default 0.001)",
+    )
+    p.add_argument(
+        "--tol",
+        type=positive("--tol"),
+        default=0.1,
+        help="width to which the bracket is bisected, m/s (default 0.1)",
+    )
+    p.add_argument(
+        "--fixed-dt",
+        type=positive("--fixed-dt"),
+        default=None,
+        help="constant step, s (default: adaptive Tsit5)",
+    )
+    p.add_argument(
+        "--mode",
+        choices=("any", "bogie"),
+        default="any",
+        help="which instabilities count: any limit cycle and mode (default), or only "
+        "the running gear's (bogie/wheelset hunting; carbody modes, in which the "
+        "carbody moves at the pivots at least half as much as ws1, are reported "
+        "but not counted)",
+    )
+    p.add_argument(
+        "--map",
+        action="store_true",
+        help="also write the linear stability map over speed and conicity (conical wheels)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress lines")
-    p.set_defaults(func=cmd_critical_speed)
     return p
 
 
@@ -53,13 +92,15 @@ def cmd_critical_speed(args) -> int:
     from ..jobs.critical_speed import run_critical_speed
 
     if args.v_min >= args.v_max:
-        raise InputError(f"--v-min, --v-max: need v-min < v-max (got {args.v_min:g} >= "
-                         f"{args.v_max:g} m/s)")
+        raise InputError(
+            f"--v-min, --v-max: need v-min < v-max (got {args.v_min:g} >= {args.v_max:g} m/s)"
+        )
     if args.n < 2:
         raise InputError(f"--n: need at least 2 speeds (got {args.n})")
     if args.window is not None and not 2 * args.window < args.t_end:
-        raise InputError(f"--window: need 2 window < t-end (got {args.window:g} s, t-end "
-                         f"{args.t_end:g} s)")
+        raise InputError(
+            f"--window: need 2 window < t-end (got {args.window:g} s, t-end {args.t_end:g} s)"
+        )
     if args.fixed_dt is not None and not args.fixed_dt < args.t_end:
         raise InputError("--fixed-dt: must be smaller than --t-end")
     model = load_vehicle(args.vehicle)
@@ -67,9 +108,21 @@ def cmd_critical_speed(args) -> int:
         raise InputError("--map: the vehicle's geometry has no conicity (profile geometry)")
     say = (lambda s: None) if args.quiet else (lambda s: print(s, flush=True))
     job = run_critical_speed(
-        model, args.out, v_min=args.v_min, v_max=args.v_max, n_speeds=args.n,
-        t_end=args.t_end, window=args.window, kick=args.kick, amplitude_threshold=args.threshold,
-        tol=args.tol, fixed_dt=args.fixed_dt, mode=args.mode, with_map=args.map, progress=say)
+        model,
+        args.out,
+        v_min=args.v_min,
+        v_max=args.v_max,
+        n_speeds=args.n,
+        t_end=args.t_end,
+        window=args.window,
+        kick=args.kick,
+        amplitude_threshold=args.threshold,
+        tol=args.tol,
+        fixed_dt=args.fixed_dt,
+        mode=args.mode,
+        with_map=args.map,
+        progress=say,
+    )
     print(f"{model.name}: {job['result'].message}")
     print("wrote " + ", ".join(str(p) for p in job["files"]))
     return 0

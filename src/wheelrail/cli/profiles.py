@@ -5,9 +5,10 @@ from __future__ import annotations
 
 import sys
 
-from ._common import InputError, positive
+from ._common import InputError, add_command, positive
 
 __all__ = ["AMPLITUDES_MM", "cmd_conicity", "cmd_profiles", "register"]
+
 
 def _pair_tables(args):
     """Contact tables of a wheel/rail profile pair named on the command line."""
@@ -25,8 +26,16 @@ def _pair_tables(args):
         rail = cant(rail, args.cant)
     half = args.taping_half if args.taping_half else (0.75 if args.gauge < 1.5 else 0.79)
     try:
-        tab = contact_tables(wheel.y, wheel.z, rail.y, rail.z, r0=args.r0, gauge=args.gauge,
-                             taping_half=half, u_max=args.u_max)
+        tab = contact_tables(
+            wheel.y,
+            wheel.z,
+            rail.y,
+            rail.z,
+            r0=args.r0,
+            gauge=args.gauge,
+            taping_half=half,
+            u_max=args.u_max,
+        )
     except ValueError as err:
         raise InputError(f"profiles: {err}") from None
     return wheel, rail, tab, half
@@ -81,8 +90,10 @@ def _conicity_rows(y, dr, r0, amps, method="B"):
             except ValueError as err1:
                 if not str(err1).startswith("amplitude "):
                     raise
-                print(f"wheelrail: note: {str(err1).splitlines()[0]}; tan_gamma_e written as "
-                      f"nan", file=sys.stderr)
+                print(
+                    f"wheelrail: note: {str(err1).splitlines()[0]}; tan_gamma_e written as nan",
+                    file=sys.stderr,
+                )
                 rows.append((float(a), float("nan")))
         return rows
 
@@ -96,13 +107,20 @@ def cmd_profiles(args) -> int:
     inside = np.abs(y) < (onset if np.isfinite(onset) else np.inf)
     amps = np.asarray([a for a in AMPLITUDES_MM if a * 1e-3 <= np.max(np.abs(y[inside]))]) * 1e-3
     conic = _conicity_rows(y[inside], dr[inside], args.r0, amps, "B")
-    print(f"wheel {wheel.name} on rail {rail.name}, "
-          f"gauge {args.gauge * 1e3:.1f} mm, cant {args.cant:g}, taping lines ±{half * 1e3:.1f} mm")
-    print(f"flange contact (two-point) from a shift of {onset * 1e3:.2f} mm"
-          if np.isfinite(onset) else "no flange contact within the shift range")
+    print(
+        f"wheel {wheel.name} on rail {rail.name}, "
+        f"gauge {args.gauge * 1e3:.1f} mm, cant {args.cant:g}, taping lines ±{half * 1e3:.1f} mm"
+    )
+    print(
+        f"flange contact (two-point) from a shift of {onset * 1e3:.2f} mm"
+        if np.isfinite(onset)
+        else "no flange contact within the shift range"
+    )
     if tab.jumps.size:
-        print("tread contact-point jumps at shifts (mm): "
-              + ", ".join(f"{u * 1e3:.2f}" for u in tab.jumps))
+        print(
+            "tread contact-point jumps at shifts (mm): "
+            + ", ".join(f"{u * 1e3:.2f}" for u in tab.jumps)
+        )
     print("amplitude_mm,tan_gamma_e")
     for a, c in conic:
         print(f"{a * 1e3:.1f},{c:.4f}")
@@ -115,37 +133,69 @@ def cmd_profiles(args) -> int:
 
 
 def _add_pair_options(p):
-    p.add_argument("--gauge", type=positive("--gauge"), default=1.435, help="track gauge, m (default 1.435)")
-    p.add_argument("--cant", type=float, default=0.025,
-                   help="rail inclination, e.g. 0.025 for 1:40 (default), 0.05 for 1:20")
-    p.add_argument("--taping-half", type=positive("--taping-half"), default=None,
-                   help="half distance between the taping lines, m (default 0.75 for 1435 mm, 0.79 for 1520 mm)")
-    p.add_argument("--u-max", type=positive("--u-max"), default=0.012,
-                   help="largest wheelset shift tabulated, m (default 0.012)")
-
+    p.add_argument(
+        "--gauge", type=positive("--gauge"), default=1.435, help="track gauge, m (default 1.435)"
+    )
+    p.add_argument(
+        "--cant",
+        type=float,
+        default=0.025,
+        help="rail inclination, e.g. 0.025 for 1:40 (default), 0.05 for 1:20",
+    )
+    p.add_argument(
+        "--taping-half",
+        type=positive("--taping-half"),
+        default=None,
+        help="half distance between the taping lines, m (default 0.75 for 1435 mm, 0.79 for 1520 mm)",
+    )
+    p.add_argument(
+        "--u-max",
+        type=positive("--u-max"),
+        default=0.012,
+        help="largest wheelset shift tabulated, m (default 0.012)",
+    )
 
 
 def register(sub) -> None:
     """Add this module's commands to the CLI's subparsers."""
-    co = sub.add_parser("conicity", help="equivalent conicity per EN 15302",
-                        description="Equivalent conicity (EN 15302) against wheelset amplitude "
-                                    "1-6 mm, from a Δr(y) table (CSV y_mm,delta_r_mm) or from a "
-                                    "wheel/rail profile pair; prints CSV amplitude_mm,tan_gamma_e.")
+    co = add_command(
+        sub,
+        cmd_conicity,
+        "conicity",
+        help="equivalent conicity per EN 15302",
+        description="Equivalent conicity (EN 15302) against wheelset amplitude "
+        "1-6 mm, from a Δr(y) table (CSV y_mm,delta_r_mm) or from a "
+        "wheel/rail profile pair; prints CSV amplitude_mm,tan_gamma_e.",
+    )
     co.add_argument("--delta-r", metavar="FILE.csv", help="Δr(y) table, columns y_mm,delta_r_mm")
     co.add_argument("--wheel", help="wheel profile: built-in name or .prw/.csv file")
     co.add_argument("--rail", help="rail profile: built-in name or .prr/.csv file")
-    co.add_argument("--r0", type=positive("--r0"), default=0.46, help="nominal rolling radius, m (default 0.46)")
-    co.add_argument("--method", choices=["B", "C"], default="B",
-                    help="B: integration of the kinematic equation (Annex B, default); C: linear regression (Annex C)")
+    co.add_argument(
+        "--r0",
+        type=positive("--r0"),
+        default=0.46,
+        help="nominal rolling radius, m (default 0.46)",
+    )
+    co.add_argument(
+        "--method",
+        choices=["B", "C"],
+        default="B",
+        help="B: integration of the kinematic equation (Annex B, default); C: linear regression (Annex C)",
+    )
     _add_pair_options(co)
-    co.set_defaults(func=cmd_conicity)
 
-    pr = sub.add_parser("profiles", help="contact geometry of a wheel/rail profile pair",
-                        description="Contact points, rolling-radius difference, contact angle, "
-                                    "flange-contact onset and equivalent conicity of a profile pair.")
+    pr = add_command(
+        sub,
+        cmd_profiles,
+        "profiles",
+        help="contact geometry of a wheel/rail profile pair",
+        description="Contact points, rolling-radius difference, contact angle, "
+        "flange-contact onset and equivalent conicity of a profile pair.",
+    )
     pr.add_argument("wheel", metavar="WHEEL", help="built-in name or .prw/.csv file")
     pr.add_argument("rail", metavar="RAIL", help="built-in name or .prr/.csv file")
     pr.add_argument("--r0", type=positive("--r0"), default=0.46, help="nominal rolling radius, m")
-    pr.add_argument("--plot", help="write a PNG: profiles, contact points, Δr(y), contact angle, conicity")
+    pr.add_argument(
+        "--plot", help="write a PNG: profiles, contact points, Δr(y), contact angle, conicity"
+    )
     _add_pair_options(pr)
-    pr.set_defaults(func=cmd_profiles)

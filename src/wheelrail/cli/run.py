@@ -6,7 +6,16 @@ import json
 import math
 import sys
 
-from ._common import InputError, count, load_vehicle, parse_init, positive
+from ._common import (
+    InputError,
+    add_command,
+    add_speed,
+    add_vehicle,
+    count,
+    load_vehicle,
+    parse_init,
+    positive,
+)
 
 __all__ = ["cmd_paper", "cmd_simulate", "cmd_stability", "register"]
 
@@ -42,20 +51,34 @@ def cmd_simulate(args) -> int:
         s_front = s0 + args.speed * args.t_end + x_front
         if s_front > end + 1e-9 * max(1.0, abs(end)):
             t_max = (end - s0 - x_front) / args.speed
-            fit = (f"--t-end {t_max:.4g} s at most" if t_max > 0 else
-                   "no --t-end (the front wheelset is already past it at t = 0)")
+            fit = (
+                f"--t-end {t_max:.4g} s at most"
+                if t_max > 0
+                else "no --t-end (the front wheelset is already past it at t = 0)"
+            )
             raise InputError(
                 f"--t-end: the front wheelset would reach s = {s_front:g} m, past the end of "
                 f"the track at {end:g} m; from --s0 {s0:g} m at {args.speed:g} m/s this allows "
-                f"{fit}; shorten the run or lengthen the last element")
+                f"{fit}; shorten the run or lengthen the last element"
+            )
         for line in format_summary(track_summary(track, args.speed)):
             print(line)
         sys.stdout.flush()
     from ..io.results import solution_columns, write_csv
     from ..dynamics.simulation import simulate
 
-    sol = simulate(model, args.speed, args.t_end, init=init, solver=args.solver,
-                   n_save=args.n_save, rtol=args.rtol, atol=args.atol, track=track, s0=s0)
+    sol = simulate(
+        model,
+        args.speed,
+        args.t_end,
+        init=init,
+        solver=args.solver,
+        n_save=args.n_save,
+        rtol=args.rtol,
+        atol=args.atol,
+        track=track,
+        s0=s0,
+    )
     if not sol.success:
         print(f"wheelrail: solve failed: {sol.message}", file=sys.stderr)
         return 1
@@ -81,17 +104,25 @@ def cmd_stability(args) -> int:
     from ..dynamics.stability import critical_speed
 
     cs = critical_speed(model, v_min=args.v_min, v_max=args.v_max)
-    res = {"vehicle": model.name, "critical_speed_m_s": cs.speed,
-           "critical_speed_km_h": cs.speed * 3.6, "hunting_frequency_hz": cs.frequency,
-           "wavelength_m": cs.wavelength, "bracket_m_s": list(cs.bracket), "found": cs.found,
-           "message": cs.message}
+    res = {
+        "vehicle": model.name,
+        "critical_speed_m_s": cs.speed,
+        "critical_speed_km_h": cs.speed * 3.6,
+        "hunting_frequency_hz": cs.frequency,
+        "wavelength_m": cs.wavelength,
+        "bracket_m_s": list(cs.bracket),
+        "found": cs.found,
+        "message": cs.message,
+    }
     if args.json:
         from .._util.files import json_safe
 
         print(json.dumps(json_safe(res), indent=2, allow_nan=False))
     elif cs.found:
-        print(f"{model.name}: linear critical speed {cs.speed:.2f} m/s ({cs.speed * 3.6:.1f} km/h),"
-              f" hunting frequency {cs.frequency:.3f} Hz, wavelength {cs.wavelength:.2f} m")
+        print(
+            f"{model.name}: linear critical speed {cs.speed:.2f} m/s ({cs.speed * 3.6:.1f} km/h),"
+            f" hunting frequency {cs.frequency:.3f} Hz, wavelength {cs.wavelength:.2f} m"
+        )
     else:
         print(f"{model.name}: {cs.message}")
     return 0
@@ -111,52 +142,86 @@ def cmd_paper(args) -> int:
 
 def register(sub) -> None:
     """Add this module's commands to the CLI's subparsers."""
-    s = sub.add_parser("simulate", help="run a vehicle on straight track or a track file, write a CSV",
-                       description="Integrate the vehicle at constant speed on straight track "
-                                   "(or on the track of --track TRACK.toml, docs/track_format.md) "
-                                   "and write every state and contact force as CSV (SI units). "
-                                   "With --track, the CSV gets a column s (distance of the "
-                                   "vehicle's reference point, s0 + V t), the cant deficiency of "
-                                   "every curve is printed, and a run whose front wheelset would "
-                                   "pass the end of the track is refused.")
-    s.add_argument("vehicle", metavar="VEHICLE")
-    s.add_argument("--speed", type=positive("--speed"), required=True, help="running speed, m/s")
+    s = add_command(
+        sub,
+        cmd_simulate,
+        "simulate",
+        help="run a vehicle on straight track or a track file, write a CSV",
+        description="Integrate the vehicle at constant speed on straight track "
+        "(or on the track of --track TRACK.toml, docs/track_format.md) "
+        "and write every state and contact force as CSV (SI units). "
+        "With --track, the CSV gets a column s (distance of the "
+        "vehicle's reference point, s0 + V t), the cant deficiency of "
+        "every curve is printed, and a run whose front wheelset would "
+        "pass the end of the track is refused.",
+    )
+    add_vehicle(s)
+    add_speed(s)
     s.add_argument("--t-end", type=positive("--t-end"), required=True, help="duration, s")
-    s.add_argument("--init", nargs="*", metavar="NAME=VALUE",
-                   help="initial states in SI, e.g. ws1.y=0.005 bogie1.y=0.005 (names: see CSV header)")
+    s.add_argument(
+        "--init",
+        nargs="*",
+        metavar="NAME=VALUE",
+        help="initial states in SI, e.g. ws1.y=0.005 bogie1.y=0.005 (names: see CSV header)",
+    )
     s.add_argument("--out", required=True, help="output CSV path")
     s.add_argument("--plot", help="also write an overview PNG")
-    s.add_argument("--solver", default="auto",
-                   choices=["auto", "tsit5", "dopri5", "kvaerno5", "kvaerno3"],
-                   help="diffrax solver; auto (default) takes the implicit kvaerno5 below 8 m/s, "
-                        "where creep damping makes the equations stiff, and tsit5 above")
-    s.add_argument("--n-save", type=count("--n-save", 2), default=2001,
-                   help="number of saved time points (>= 2)")
+    s.add_argument(
+        "--solver",
+        default="auto",
+        choices=["auto", "tsit5", "dopri5", "kvaerno5", "kvaerno3"],
+        help="diffrax solver; auto (default) takes the implicit kvaerno5 below 8 m/s, "
+        "where creep damping makes the equations stiff, and tsit5 above",
+    )
+    s.add_argument(
+        "--n-save",
+        type=count("--n-save", 2),
+        default=2001,
+        help="number of saved time points (>= 2)",
+    )
     s.add_argument("--rtol", type=positive("--rtol"), default=1e-6)
     s.add_argument("--atol", type=positive("--atol"), default=1e-8)
-    s.add_argument("--track", metavar="TRACK.toml",
-                   help="track file: elements, cant, irregularity, turnout (default: straight, "
-                        "perfect track)")
-    s.add_argument("--s0", type=float, default=None,
-                   help="distance s of the vehicle's reference point at t = 0, m (with --track; "
-                        "default: the track's start)")
-    s.set_defaults(func=cmd_simulate)
+    s.add_argument(
+        "--track",
+        metavar="TRACK.toml",
+        help="track file: elements, cant, irregularity, turnout (default: straight, "
+        "perfect track)",
+    )
+    s.add_argument(
+        "--s0",
+        type=float,
+        default=None,
+        help="distance s of the vehicle's reference point at t = 0, m (with --track; "
+        "default: the track's start)",
+    )
 
-    st = sub.add_parser("stability", help="linear critical speed and hunting frequency",
-                        description="Linear critical speed from the eigenvalues of the Jacobian "
-                                    "at the centred equilibrium, by bisection over speed.")
-    st.add_argument("vehicle", metavar="VEHICLE")
+    st = add_command(
+        sub,
+        cmd_stability,
+        "stability",
+        help="linear critical speed and hunting frequency",
+        description="Linear critical speed from the eigenvalues of the Jacobian "
+        "at the centred equilibrium, by bisection over speed.",
+    )
+    add_vehicle(st)
     st.add_argument("--json", action="store_true", help="print JSON")
     st.add_argument("--v-min", type=positive("--v-min"), default=1.0, help="lowest speed, m/s")
     st.add_argument("--v-max", type=positive("--v-max"), default=150.0, help="highest speed, m/s")
-    st.set_defaults(func=cmd_stability)
 
-    pp = sub.add_parser("paper", help="reproduce the paper's straight-track results",
-                        description="The main job: the worn-flange locomotive on straight track "
-                                    "at 10, 20, 30 m/s; writes Figs. 4-8 as PNG and summary.json, "
-                                    "prints period, wavelength and max yaw beside the paper's.")
+    pp = add_command(
+        sub,
+        cmd_paper,
+        "paper",
+        help="reproduce the paper's straight-track results",
+        description="The main job: the worn-flange locomotive on straight track "
+        "at 10, 20, 30 m/s; writes Figs. 4-8 as PNG and summary.json, "
+        "prints period, wavelength and max yaw beside the paper's.",
+    )
     pp.add_argument("--out", required=True, help="output folder")
-    pp.add_argument("--vehicle", default="loco_2te116_worn", help="vehicle (default: loco_2te116_worn)")
-    pp.add_argument("--t-end", type=positive("--t-end"), default=20.0, help="duration of each run, s")
+    pp.add_argument(
+        "--vehicle", default="loco_2te116_worn", help="vehicle (default: loco_2te116_worn)"
+    )
+    pp.add_argument(
+        "--t-end", type=positive("--t-end"), default=20.0, help="duration of each run, s"
+    )
     pp.add_argument("--quiet", action="store_true", help="no progress bar")
-    pp.set_defaults(func=cmd_paper)

@@ -2,27 +2,34 @@
 
 from __future__ import annotations
 
-from ._common import InputError
+from ._common import InputError, add_command, add_config
 
 __all__ = ["cmd_sensitivity", "register"]
 
 
 def register(subparsers):
     """Register ``wheelrail sensitivity CONFIG.toml --out DIR`` on the CLI's subparsers."""
-    s = subparsers.add_parser(
-        "sensitivity", help="parameter sensitivities (elasticities) of a result",
+    s = add_command(
+        subparsers,
+        cmd_sensitivity,
+        "sensitivity",
+        help="parameter sensitivities (elasticities) of a result",
         description="Derivatives of a scalar result (max_flange_force, yaw_amplitude, wavelength,"
-                    " linear_critical_speed) with respect to every vehicle parameter (or those "
-                    "listed, by their vehicle-file keys) in one reverse- or forward-mode pass, "
-                    "per the [sensitivity] table of CONFIG.toml (docs/sensitivity_format.md). "
-                    "Writes "
-                    "DIR/sensitivity.csv (ranked by |elasticity|), DIR/sensitivity.json and "
-                    "DIR/elasticities.png (top 20).")
-    s.add_argument("config", metavar="CONFIG.toml")
+        " linear_critical_speed) with respect to every vehicle parameter (or those "
+        "listed, by their vehicle-file keys) in one reverse- or forward-mode pass, "
+        "per the [sensitivity] table of CONFIG.toml (docs/sensitivity_format.md). "
+        "Writes "
+        "DIR/sensitivity.csv (ranked by |elasticity|), DIR/sensitivity.json and "
+        "DIR/elasticities.png (top 20).",
+    )
+    add_config(s, "docs/sensitivity_format.md")
     s.add_argument("--out", required=True, help="output folder")
-    s.add_argument("--top", type=int, default=None, help="rows printed and plotted (default: "
-                   "the config's top, else 20)")
-    s.set_defaults(func=cmd_sensitivity)
+    s.add_argument(
+        "--top",
+        type=int,
+        default=None,
+        help="rows printed and plotted (default: the config's top, else 20)",
+    )
     return s
 
 

@@ -4,24 +4,27 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ._common import InputError
+from ._common import InputError, add_command, add_config
 
 __all__ = ["cmd_sweep", "register"]
 
 
 def register(subparsers):
     """Register ``wheelrail sweep CONFIG.toml --out DIR [--quiet]`` on the CLI's subparsers."""
-    sw = subparsers.add_parser(
-        "sweep", help="parameter sweep (speeds x vehicle parameters) from a TOML file",
+    sw = add_command(
+        subparsers,
+        cmd_sweep,
+        "sweep",
+        help="parameter sweep (speeds x vehicle parameters) from a TOML file",
         description="Run a vehicle over a grid of speeds and vehicle parameters (vehicle-file "
-                    "keys such as flange.f0, geometry.conicity, primary.k_y[0]) described in "
-                    "CONFIG.toml (docs/sweep_format.md), batched with vmap, chunked to a "
-                    "memory limit, locally or on Dask. Writes DIR/sweep.csv (one row per "
-                    "point), DIR/sweep.json (config, timings, steps, table) and DIR/sweep.png.")
-    sw.add_argument("config", metavar="CONFIG.toml")
+        "keys such as flange.f0, geometry.conicity, primary.k_y[0]) described in "
+        "CONFIG.toml (docs/sweep_format.md), batched with vmap, chunked to a "
+        "memory limit, locally or on Dask. Writes DIR/sweep.csv (one row per "
+        "point), DIR/sweep.json (config, timings, steps, table) and DIR/sweep.png.",
+    )
+    add_config(sw, "docs/sweep_format.md")
     sw.add_argument("--out", required=True, metavar="DIR", help="output folder")
     sw.add_argument("--quiet", action="store_true", help="no progress bar")
-    sw.set_defaults(func=cmd_sweep)
     return sw
 
 
@@ -38,9 +41,11 @@ def cmd_sweep(args) -> int:
     cfg = load_sweep_config(args.config)
     res = run_sweep_config(cfg, out, progress=not args.quiet)
     inf = res.info
-    print(f"{res.n_points} points in {inf['n_chunks']} chunks of {inf['chunk_size']} "
-          f"({inf['backend']}): {inf['wall_s']:.1f} s wall, compile {inf['compile_s']:.1f} s, "
-          f"steps mean {inf['steps']['mean']:.0f} / max {inf['steps']['max']}")
+    print(
+        f"{res.n_points} points in {inf['n_chunks']} chunks of {inf['chunk_size']} "
+        f"({inf['backend']}): {inf['wall_s']:.1f} s wall, compile {inf['compile_s']:.1f} s, "
+        f"steps mean {inf['steps']['mean']:.0f} / max {inf['steps']['max']}"
+    )
     if res.n_failed:
         first = next(m for m, ok in zip(res.table["message"], res.table["success"]) if not ok)
         print(f"{res.n_failed} of {res.n_points} points failed (first: {first})")

@@ -16,6 +16,7 @@ faster choice above ~8 m/s). ``"auto"`` (default) picks Kvaerno5 below
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import diffrax
@@ -24,10 +25,11 @@ import jax
 import jax.numpy as jnp
 
 from ..contact.wheelset import WheelContact
+from .adjoint import ReplayConfig, solve_discrete_adjoint
 from .vehicle import VehicleModel, vector_field
 
 __all__ = ["simulate", "solve", "Solution", "make_solver", "make_adjoint", "choose_solver", "postprocess",
-           "result_message", "STIFF_SPEED"]
+           "result_message", "STIFF_SPEED", "CHECKPOINTS"]
 
 #: Default checkpoints of the reverse-mode adjoint (see :func:`solve`); an argument of
 #: :func:`solve`/:func:`simulate`, never changed at run time.
@@ -176,19 +178,46 @@ def solve(
         ctrl = stepsize_controller
     if fixed_dt is not None:
         ctrl, dt0 = diffrax.ConstantStepSize(), fixed_dt
-    # Reverse mode uses a fixed number of checkpoints: with checkpoints=None (diffrax's online
-    # treeverse sized from max_steps) diffrax 0.7.2 / equinox 0.13.8 returned gradients of
-    # this model that disagreed with finite differences and forward mode by up to 50 % once a
-    # run had more than ~3000 steps (tests/test_gradients.py guards this).
     adj = make_adjoint(adjoint, checkpoints)
     scale = _state_scale(model, args.speed)
     term = diffrax.ODETerm(_scaled_field)
-    sol = diffrax.diffeqsolve(
-        term, slv, t0=ts[0], t1=ts[-1], dt0=dt0, y0=jnp.asarray(y0) / scale,
-        args=(args, scale), saveat=diffrax.SaveAt(ts=ts), stepsize_controller=ctrl,
-        max_steps=max_steps, throw=False, adjoint=adj,
-    )
-    return _Raw(sol.ys * scale, sol.result._value, sol.stats["num_accepted_steps"])  # noqa: SLF001
+
+    def primal(z0, run_scale, ts):
+        sol = diffrax.diffeqsolve(
+            term, slv, t0=ts[0], t1=ts[-1], dt0=dt0, y0=z0,
+            args=run_scale, saveat=diffrax.SaveAt(ts=ts), stepsize_controller=ctrl,
+            max_steps=max_steps, throw=False, adjoint=adj,
+        )
+        return sol.ys, sol.result._value, sol.stats["num_accepted_steps"]  # noqa: SLF001
+
+    z0 = jnp.asarray(y0) / scale
+    if isinstance(adjoint, str) and adjoint == "reverse" and not _has_jumps(ctrl):
+        # The values are those of `primal` (diffrax's own solve, unchanged); only the reverse
+        # pass is replaced by the discrete adjoint of wheelrail.dynamics.adjoint, whose
+        # gradient does not depend on floating-point ties (docs/adjoint.md).
+        cfg = ReplayConfig(term, slv, ctrl, dt0, max_steps, checkpoints,
+                           _step_bound(ts, dt0, max_steps, ctrl))
+        ys, result, steps = solve_discrete_adjoint(primal, cfg, z0, (args, scale), ts)
+    else:
+        ys, result, steps = primal(z0, (args, scale), ts)
+    return _Raw(ys * scale, result, steps)
+
+
+def _has_jumps(ctrl) -> bool:
+    return isinstance(ctrl, diffrax.ClipStepSizeController) and ctrl.jump_ts is not None
+
+
+def _step_bound(ts, dt0, max_steps: int, ctrl) -> int:
+    """Static bound on the accepted steps: ``max_steps``, or for constant steps on a concrete
+    grid diffrax's count ``ceil((t1 - t0)/nextafter(dt0))`` (+2 for safety)."""
+    if not isinstance(ctrl, diffrax.ConstantStepSize):
+        return int(max_steps)
+    try:
+        t0, t1, dt = float(ts[0]), float(ts[-1]), float(dt0)
+    except (TypeError, jax.errors.ConcretizationTypeError, jax.errors.TracerArrayConversionError):
+        return int(max_steps)
+    n = math.ceil((t1 - t0) / math.nextafter(dt, math.inf))
+    return int(min(max_steps, max(n, 1) + 2))
 
 
 def _scaled_field(t, z, args):
