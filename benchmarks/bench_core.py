@@ -1,8 +1,11 @@
 """Core benchmark: 10 s of the worn-flange 2TE116 locomotive at 30 m/s on this machine.
 
 Prints a Markdown table: run time after compilation, compile time, gradient/forward time
-ratio (forward mode and reverse mode), and the ratio against SciPy's ``solve_ivp`` (LSODA, same rtol/atol, on the same jitted
-vector field in the same scaled variables). Usage: ``python benchmarks/bench_core.py``.
+ratios (reverse mode ``jax.grad`` and forward mode ``jax.jvp``, one parameter: the speed) for
+the adaptive solve (Tsit5, rtol 1e-6) and for constant 1 ms steps, and the ratio against
+SciPy's ``solve_ivp`` (LSODA, same rtol/atol, on the same jitted vector field in the same
+scaled variables). Every time is the median of 5 runs after compilation; each ratio divides by
+the forward run of the same solve. Usage: ``python benchmarks/bench_core.py [--json]``.
 """
 
 from __future__ import annotations
@@ -23,6 +26,7 @@ from wheelrail.dynamics.simulation import _scaled_field, _state_scale, solve
 
 RTOL, ATOL = 1e-6, 1e-8
 T_END, SPEED = 10.0, 30.0
+FIXED_DT = 1e-3
 KICK = {"bogie1.y": 0.008, "ws1.y": 0.008, "ws2.y": 0.008, "ws3.y": 0.008}
 
 
@@ -41,12 +45,9 @@ def main(argv=None):
     y0 = model.initial_state(SPEED, **KICK)
     iy = model.state_names().index("ws1.y")
 
-    def forward(v):
+    def forward(v, adjoint="reverse", **kw):
         return solve(model, v, model.initial_state(v, **KICK), ts, solver="tsit5", rtol=RTOL,
-                     atol=ATOL)
-
-    def scalar(v):
-        return jnp.mean(forward(v).ys[:, iy] ** 2)
+                     atol=ATOL, adjoint=adjoint, **kw)
 
     fwd = jax.jit(forward)
     t0 = time.perf_counter()
@@ -56,18 +57,24 @@ def main(argv=None):
     compile_s = first - run_med
     steps = int(raw.num_steps)
 
-    grad = jax.jit(jax.grad(scalar))
-    jax.block_until_ready(grad(SPEED))
-    grad_med, _ = best_of(lambda: grad(SPEED))
+    def ratios(**kw):
+        """(reverse / forward, jvp / forward) of the mean square of ws1.y."""
+        def scalar(v, adjoint="reverse"):
+            return jnp.mean(forward(v, adjoint, **kw).ys[:, iy] ** 2)
 
-    def scalar_fwd(v):
-        raw = solve(model, v, model.initial_state(v, **KICK), ts, solver="tsit5", rtol=RTOL,
-                    atol=ATOL, adjoint="forward")
-        return jnp.mean(raw.ys[:, iy] ** 2)
+        f = jax.jit(lambda v: forward(v, **kw).ys)
+        grad = jax.jit(jax.grad(scalar))
+        jvp = jax.jit(lambda v: jax.jvp(lambda v: scalar(v, "forward"), (v,), (1.0,)))
+        for fn in (f, grad, jvp):
+            jax.block_until_ready(fn(SPEED))
+        f_med, _ = best_of(lambda: f(SPEED))
+        grad_med, _ = best_of(lambda: grad(SPEED))
+        jvp_med, _ = best_of(lambda: jvp(SPEED))
+        return grad_med / f_med, jvp_med / f_med, f_med
 
-    jvp = jax.jit(lambda v: jax.jvp(scalar_fwd, (v,), (1.0,)))
-    jax.block_until_ready(jvp(SPEED))
-    jvp_med, _ = best_of(lambda: jvp(SPEED))
+    rev_a, jvp_a, _ = ratios()
+    n_fixed = int(round(T_END / FIXED_DT))
+    rev_c, jvp_c, run_c = ratios(fixed_dt=FIXED_DT, max_steps=n_fixed + 10)
 
     # SciPy LSODA on the same jitted vector field, same scaled variables and tolerances
     args = model.run_args(SPEED)
@@ -91,15 +98,20 @@ def main(argv=None):
     rows = [
         ("10 s run at 30 m/s, after compilation", f"{run_med:.3f} s", "<= 0.2 s"),
         ("compile time (first call - run)", f"{compile_s:.2f} s", "<= 10 s"),
-        ("gradient / forward time, forward mode (jvp)", f"{jvp_med / run_med:.2f}", "<= 4"),
-        ("gradient / forward time, reverse mode (grad)", f"{grad_med / run_med:.2f}", "<= 4"),
+        ("reverse mode (grad) / forward, adaptive", f"{rev_a:.2f}", "<= 3"),
+        ("forward mode (jvp) / forward, adaptive", f"{jvp_a:.2f}", "<= 2"),
+        (f"reverse mode (grad) / forward, constant {FIXED_DT * 1e3:g} ms steps", f"{rev_c:.2f}",
+         "<= 3"),
+        (f"forward mode (jvp) / forward, constant {FIXED_DT * 1e3:g} ms steps", f"{jvp_c:.2f}",
+         "<= 2"),
         ("SciPy solve_ivp LSODA / wheelrail", f"{scipy_s / run_med:.1f}x ({scipy_s:.2f} s)", ">= 10x"),
     ]
     print(f"wheelrail core benchmark - {platform.processor() or platform.machine()}, "
           f"{os.cpu_count()} cores, jax {jax.__version__}, Python {sys.version.split()[0]}")
     print(f"Tsit5, rtol {RTOL:g}, atol {ATOL:g} (scaled state), {steps} steps, "
           f"{1e6 * run_med / steps:.1f} us/step; LSODA: {n_calls[0]} field calls, "
-          f"status {sp.status}, max |dy1| vs wheelrail {diff * 1e3:.3f} mm")
+          f"status {sp.status}, max |dy1| vs wheelrail {diff * 1e3:.3f} mm; constant steps: "
+          f"{n_fixed} steps, forward {run_c:.3f} s")
     print()
     print("| quantity | measured | target |")
     print("|---|---|---|")
@@ -107,7 +119,9 @@ def main(argv=None):
         print(f"| {r[0]} | {r[1]} | {r[2]} |")
     if "--json" in (argv or sys.argv[1:]):
         print(json.dumps({"run_s": run_med, "run_min_s": run_min, "compile_s": compile_s,
-                          "grad_over_forward": grad_med / run_med, "jvp_over_forward": jvp_med / run_med, "scipy_s": scipy_s,
+                          "grad_over_forward": rev_a, "jvp_over_forward": jvp_a,
+                          "grad_over_forward_fixed_dt": rev_c, "jvp_over_forward_fixed_dt": jvp_c,
+                          "forward_fixed_dt_s": run_c, "scipy_s": scipy_s,
                           "scipy_ratio": scipy_s / run_med, "steps": steps}))
 
 

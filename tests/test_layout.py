@@ -147,8 +147,9 @@ def _longest_path(graph: dict[str, set[str]]) -> tuple[int, list[str]]:
 
 
 def test_no_import_cycle_and_at_most_8_levels():
-    """No cycle between subpackages, nor between modules at import time (the imports that run
-    when a module is loaded); the subpackage graph has at most 8 floors."""
+    """No cycle between subpackages, nor between modules (every import, also those inside
+    functions); the subpackage graph has at most 8 floors (the package's own ``__init__`` on
+    top counts as one)."""
     sub_graph: dict[str, set[str]] = defaultdict(set)
     mod_graph: dict[str, set[str]] = defaultdict(set)
     for importer, target, names, _, top_level in IMPORTS:
@@ -156,7 +157,7 @@ def test_no_import_cycle_and_at_most_8_levels():
             a, b = _subpackage(importer), _subpackage(mod)
             if a != b:
                 sub_graph[a or TOP].add(b or TOP)
-            if top_level and mod != importer:
+            if mod != importer:
                 # a package __init__ importing its own modules is loading, not a cycle
                 if not importer.startswith(mod + ".") and mod != TOP:
                     mod_graph[importer].add(mod)

@@ -5,6 +5,11 @@ Imports ``contact``, ``track`` and ``_util``; never ``profiles`` (they meet only
 contact-geometry interface).
 """
 
+from .adjoint import ReplayConfig as ReplayConfig
+from .adjoint import solve_discrete_adjoint as solve_discrete_adjoint
+from .adjoint import step_times_constant as step_times_constant
+from .adjoint import chunk_length as chunk_length
+from .adjoint import replay_states as replay_states
 from .initial import LEADING_STATES as LEADING_STATES
 from .initial import lateral_kick as lateral_kick
 from .parameters import FIELDS as FIELDS
@@ -27,6 +32,7 @@ from .simulation import choose_solver as choose_solver
 from .simulation import postprocess as postprocess
 from .simulation import result_message as result_message
 from .simulation import STIFF_SPEED as STIFF_SPEED
+from .simulation import CHECKPOINTS as CHECKPOINTS
 from .stability import BOGIE_MODE_RATIO as BOGIE_MODE_RATIO
 from .stability import CriticalSpeed as CriticalSpeed
 from .stability import carbody_ratio as carbody_ratio

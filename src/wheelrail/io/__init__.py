@@ -5,7 +5,6 @@ Imports ``analysis`` and everything below it; never ``plotting``, ``jobs`` or ``
 """
 
 from .bundled import bundled_vehicle_path as bundled_vehicle_path
-from .bundled import bundled_vehicle as bundled_vehicle
 from .bundled import data_path as data_path
 from .bundled import BUNDLED as BUNDLED
 from .curves import CurveError as CurveError
@@ -34,8 +33,6 @@ from .fields import quantity_list as quantity_list
 from .fields import check_keys as check_keys
 from .fields import table as table
 from .fields import did_you_mean as did_you_mean
-from .fields import vehicle_path as vehicle_path
-from .fields import load_vehicle_ref as load_vehicle_ref
 from .fields import read_text as read_text
 from .fields import plain_number as plain_number
 from .fields import NUMBER_RE as NUMBER_RE
@@ -89,6 +86,9 @@ from .vehicle_file import VehicleFileError as VehicleFileError
 from .vehicle_file import load_vehicle as load_vehicle
 from .vehicle_file import vehicle_from_dict as vehicle_from_dict
 from .vehicle_file import SCHEMA as SCHEMA
+from .vehicle_file import bundled_vehicle as bundled_vehicle
+from .vehicle_file import vehicle_path as vehicle_path
+from .vehicle_file import load_vehicle_ref as load_vehicle_ref
 from .._util.files import atomic_write as atomic_write
 from .._util.files import json_safe as json_safe
 from .._util.units import UNITS as UNITS

@@ -7,7 +7,7 @@ from __future__ import annotations
 from importlib import resources
 from pathlib import Path
 
-__all__ = ["bundled_vehicle_path", "bundled_vehicle", "data_path", "BUNDLED"]
+__all__ = ["bundled_vehicle_path", "data_path", "BUNDLED"]
 
 BUNDLED = (
     "loco_2te116_worn",
@@ -40,10 +40,3 @@ def data_path(*parts: str) -> Path:
 
 def _folders() -> list[Path]:
     return [data_path("vehicles")]
-
-
-def bundled_vehicle(name: str = "loco_2te116_worn"):
-    """Load a bundled vehicle as a :class:`~wheelrail.dynamics.vehicle.VehicleModel`."""
-    from .vehicle_file import load_vehicle
-
-    return load_vehicle(bundled_vehicle_path(name))

@@ -31,7 +31,7 @@ from .._util.units import UNITS, UnitError, normalise_unit, parse_quantity
 
 __all__ = ["POS", "NONNEG", "ANY", "one_line", "shown", "check_rule", "quantity", "choice",
            "integer", "boolean", "text", "quantity_list", "check_keys", "table", "did_you_mean",
-           "vehicle_path", "load_vehicle_ref", "read_text", "plain_number", "NUMBER_RE",
+           "read_text", "plain_number", "NUMBER_RE",
            "KEY_RE", "CsvTable", "read_csv_table", "metadata_lines", "write_csv_table"]
 
 #: value rules: > 0, >= 0, anything finite; a tuple ``(lo, hi)`` means the open interval
@@ -154,36 +154,6 @@ def check_keys(raw: dict, where: str, known, *, error=InputError, hint: str = ""
     for key in raw:
         if key not in known:
             raise error(f"{where} {key}: unknown key{hint} (known: {', '.join(known)})")
-
-
-def vehicle_path(raw, field: str, base_dir=None, *, error=InputError) -> Path:
-    """The vehicle file named by ``raw``: a bundled name (``loco_2te116_worn``) or a path,
-    relative to ``base_dir`` (the folder of the file that names it) when given."""
-    from .bundled import BUNDLED, bundled_vehicle_path
-
-    text(raw, field, "a vehicle file or a bundled vehicle name", error=error)
-    cand = Path(raw)
-    if base_dir is not None and not cand.is_absolute() and (Path(base_dir) / cand).exists():
-        cand = Path(base_dir) / cand
-    if cand.suffix == ".toml" and cand.is_file():
-        return cand
-    try:
-        return bundled_vehicle_path(raw)
-    except FileNotFoundError:
-        raise error(f"{field}: no such file or bundled vehicle: {raw} (bundled: "
-                    f"{', '.join(BUNDLED)})") from None
-
-
-def load_vehicle_ref(raw, field: str, base_dir=None, *, error=InputError):
-    """The :class:`~wheelrail.dynamics.vehicle.VehicleModel` of a bundled name or file path
-    (see :func:`vehicle_path`); a faulty vehicle file raises ``error`` with its one line."""
-    from .vehicle_file import VehicleFileError, load_vehicle
-
-    path = vehicle_path(raw, field, base_dir, error=error)
-    try:
-        return load_vehicle(path)
-    except VehicleFileError as err:
-        raise error(str(err)) from None
 
 
 # ------------------------------------------------------------------------------ files

@@ -50,14 +50,13 @@ from .fields import (
     choice,
     did_you_mean,
     integer,
-    load_vehicle_ref,
     quantity,
     shown,
     table,
     text,
-    vehicle_path,
 )
 from .toml import read_toml
+from .vehicle_file import load_vehicle_ref, vehicle_path
 
 __all__ = ["FitConfigError", "FIT_KEYS", "METHODS", "load_fit_config", "update_toml_values"]
 

@@ -36,7 +36,8 @@ from .._util.errors import InputError
 from .._util.files import atomic_write
 from ..analysis.sensitivity import MODES, RESULTS, SensitivityTable
 from ..dynamics.parameters import ParameterError, ParameterVector
-from .fields import ANY, NONNEG, POS, choice, integer, load_vehicle_ref, quantity
+from .vehicle_file import load_vehicle_ref
+from .fields import ANY, NONNEG, POS, choice, integer, quantity
 from .toml import read_section
 
 __all__ = ["SensitivityConfigError", "SENS_KEYS", "CSV_COLUMNS", "load_sensitivity_config",

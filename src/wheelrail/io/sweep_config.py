@@ -16,7 +16,8 @@ import numpy as np
 from .._util.errors import InputError
 from ..analysis.sweep import DEFAULT_KICK, DEFAULT_METRICS, DEFAULT_SAVE_HZ, METRICS, grid
 from ..dynamics.parameters import ParameterError, resolve
-from .fields import POS, boolean, check_keys, choice, integer, load_vehicle_ref, quantity, text
+from .vehicle_file import load_vehicle_ref
+from .fields import POS, boolean, check_keys, choice, integer, quantity, text
 from .toml import read_section
 
 __all__ = ["SweepConfigError", "SWEEP_KEYS", "SOLVERS", "load_sweep_config"]

@@ -10,6 +10,7 @@ the field.
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import jax.numpy as jnp
 
@@ -27,11 +28,13 @@ from ..dynamics.vehicle import (
     VehicleModel,
     Wheelsets,
 )
+from .bundled import BUNDLED, bundled_vehicle_path
 from .fields import (ANY, NONNEG, POS, boolean, check_keys, choice, quantity, quantity_list,
                      table, text)
 from .toml import load_document
 
-__all__ = ["VehicleFileError", "load_vehicle", "vehicle_from_dict", "SCHEMA"]
+__all__ = ["VehicleFileError", "load_vehicle", "vehicle_from_dict", "SCHEMA", "bundled_vehicle",
+           "vehicle_path", "load_vehicle_ref"]
 
 # keys that several sections share: the Hertz contact of the creep laws, a suspension stage,
 # a rigid body
@@ -349,3 +352,35 @@ def vehicle_from_dict(doc: dict, base_dir=None) -> VehicleModel:
 def load_vehicle(path) -> VehicleModel:
     """Read and validate a vehicle TOML file (see ``docs/vehicle_format.md``)."""
     return load_document(path, vehicle_from_dict, VehicleFileError, "a vehicle file")
+
+
+def bundled_vehicle(name: str = "loco_2te116_worn") -> VehicleModel:
+    """Load a bundled vehicle (:data:`~wheelrail.io.bundled.BUNDLED`) as a
+    :class:`~wheelrail.dynamics.vehicle.VehicleModel`."""
+    return load_vehicle(bundled_vehicle_path(name))
+
+
+def vehicle_path(raw, field: str, base_dir=None, *, error=InputError) -> Path:
+    """The vehicle file named by ``raw``: a bundled name (``loco_2te116_worn``) or a path,
+    relative to ``base_dir`` (the folder of the file that names it) when given."""
+    text(raw, field, "a vehicle file or a bundled vehicle name", error=error)
+    cand = Path(raw)
+    if base_dir is not None and not cand.is_absolute() and (Path(base_dir) / cand).exists():
+        cand = Path(base_dir) / cand
+    if cand.suffix == ".toml" and cand.is_file():
+        return cand
+    try:
+        return bundled_vehicle_path(raw)
+    except FileNotFoundError:
+        raise error(f"{field}: no such file or bundled vehicle: {raw} (bundled: "
+                    f"{', '.join(BUNDLED)})") from None
+
+
+def load_vehicle_ref(raw, field: str, base_dir=None, *, error=InputError):
+    """The :class:`~wheelrail.dynamics.vehicle.VehicleModel` of a bundled name or file path
+    (see :func:`vehicle_path`); a faulty vehicle file raises ``error`` with its one line."""
+    path = vehicle_path(raw, field, base_dir, error=error)
+    try:
+        return load_vehicle(path)
+    except VehicleFileError as err:
+        raise error(str(err)) from None

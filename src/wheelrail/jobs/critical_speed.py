@@ -17,7 +17,7 @@ from .._util.errors import InputError
 from .._util.files import atomic_write, json_safe
 from ..analysis.critical_speed import nonlinear_critical_speed, stability_map
 from ..contact.geometry import ConicalWheel
-from ..io.fields import load_vehicle_ref
+from ..io.vehicle_file import load_vehicle_ref
 from ..plotting.critical_speed import plot_bifurcation, plot_stability_map
 from ..plotting.figures import render
 

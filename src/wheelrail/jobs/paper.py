@@ -19,7 +19,7 @@ from ..analysis.paper_metrics import PAPER_VALUES, TOLERANCES, paper_metrics
 from ..dynamics.initial import lateral_kick
 from ..dynamics.simulation import simulate
 from ..dynamics.stability import critical_speed
-from ..io.fields import load_vehicle_ref
+from ..io.vehicle_file import load_vehicle_ref
 from ..plotting import figures as plotting
 
 __all__ = ["format_table", "run_paper"]

@@ -21,7 +21,7 @@ import numpy as np
 from .._util.errors import InputError
 from .._util.files import atomic_write, json_safe
 from ..analysis.turnout import solve_turnout, turnout_metrics, turnout_series
-from ..io.fields import load_vehicle_ref
+from ..io.vehicle_file import load_vehicle_ref
 from ..track.layout import TrackElement, build_track
 from ..track.turnout import build_turnout
 
