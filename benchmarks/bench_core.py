@@ -73,7 +73,7 @@ def main(argv=None):
         return grad_med / f_med, jvp_med / f_med, f_med
 
     rev_a, jvp_a, _ = ratios()
-    n_fixed = int(round(T_END / FIXED_DT))
+    n_fixed = round(T_END / FIXED_DT)
     rev_c, jvp_c, run_c = ratios(fixed_dt=FIXED_DT, max_steps=n_fixed + 10)
 
     # SciPy LSODA on the same jitted vector field, same scaled variables and tolerances

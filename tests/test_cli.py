@@ -1,10 +1,12 @@
-"""The ``wheelrail`` command line, run as a subprocess (``python -m wheelrail``) in a temporary
-folder: help texts, one-line errors with exit status 2 for bad input (and nothing written),
-status 1 for a failed solve, a real ``simulate`` run with its CSV and PNG, ``stability``, and
-(slow) ``paper``.
+"""The ``wheelrail`` command line in a temporary folder: help texts, one-line errors with exit
+status 2 for bad input (and nothing written), status 1 for a failed solve, a real ``simulate``
+run with its CSV and PNG, ``stability``, and (slow) ``paper``.
 
-Every subprocess pays the JAX start-up (a few seconds), so the successful ``simulate`` run is
-made once per module and checked by several tests."""
+The commands run in-process (``tests/helpers.run_cli``: ``wheelrail.cli.main`` with captured
+output), which checks the same exit codes, stderr lines and files without a JAX start-up per
+command; the entry point itself (``python -m wheelrail``) runs as a real subprocess in
+:func:`test_entry_point_subprocess`. The successful ``simulate`` run is made once per module
+and checked by several tests."""
 
 from __future__ import annotations
 
@@ -13,7 +15,6 @@ import json
 import math
 import re
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -26,9 +27,7 @@ ERROR_LINE = re.compile(r"^wheelrail[\w ]*: error: \S")
 TIMEOUT = 600
 
 
-def run_cli(cwd: Path, *args: str, timeout: float = TIMEOUT) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "wheelrail", *args], cwd=cwd,
-                          capture_output=True, text=True, timeout=timeout)
+from helpers import run_cli, run_cli_subprocess  # noqa: E402
 
 
 def assert_one_line_error(proc: subprocess.CompletedProcess, status: int, *fragments: str) -> str:
@@ -84,6 +83,20 @@ BAD_FILES = {
 
 
 # ---------------------------------------------------------------------------------------- help
+
+@pytest.mark.parametrize("args,status", [(["--help"], 0), (["simulate", "--speed", "x"], 2),
+                                         (["stability", "no_such_vehicle"], 2)])
+def test_entry_point_subprocess(tmp_path, args, status):
+    """``python -m wheelrail`` itself: help on stdout, usage and input errors as one line on
+    stderr with status 2, no traceback."""
+    proc = run_cli_subprocess(tmp_path, *args)
+    assert proc.returncode == status, proc.stderr
+    assert "Traceback" not in proc.stderr
+    if status == 0:
+        assert "usage: wheelrail" in proc.stdout
+    else:
+        assert len(proc.stderr.splitlines()) == 1 and "error:" in proc.stderr, proc.stderr
+
 
 @pytest.mark.parametrize("command", [None, "simulate", "stability", "paper", "fit", "turnout",
                                      "critical-speed"])

@@ -1,6 +1,7 @@
 """Gradient checks through the diffrax solve (reverse and forward mode) against central
-finite differences, finiteness at zero creepage and flange onset, vmap over speeds, and the
-reporting of failed solves."""
+finite differences, finiteness at zero creepage and flange onset, vmap over speeds, reverse
+mode on a curved track and through ``simulate``, and the reporting of failed solves. The
+reverse-mode path itself (wheelrail.dynamics.adjoint) is tested in tests/test_adjoint.py."""
 
 import equinox as eqx
 import jax
@@ -9,7 +10,8 @@ import numpy as np
 import pytest
 
 import wheelrail as wr
-from wheelrail.dynamics.simulation import solve
+from wheelrail.dynamics.simulation import simulate, solve
+from wheelrail.track.layout import TrackElement, build_track
 
 KICK = {"bogie1.y": 0.009, "ws1.y": 0.009, "ws2.y": 0.009, "ws3.y": 0.009}
 
@@ -108,6 +110,44 @@ def test_vmap_over_speeds_equals_single_runs(loco):
         # batched kernels may round differently (seen: 5e-9 relative after 2 s of hunting);
         # any modelling difference between the paths would show at the 1e-3 level
         np.testing.assert_allclose(np.asarray(batch[i]), np.asarray(single(v)), rtol=1e-7, atol=1e-10)
+
+
+def test_reverse_mode_on_a_curved_track_matches_forward_mode(loco):
+    """Tracks enter through the same vector field: reverse mode on a spiral into a 1500 m
+    curve equals forward mode (constant steps, saves on the step grid)."""
+    trk = build_track([TrackElement("straight", 10.0), TrackElement("spiral", 20.0),
+                       TrackElement("curve", 200.0, radius=1500.0, cant=0.05)])
+    ts = jnp.linspace(0.0, 1.0, 101)
+    iy = loco.state_names().index("ws1.y")
+
+    def loss(p, adjoint):
+        v, ky = p
+        m = eqx.tree_at(lambda m: m.primary.k_y, loco, loco.primary.k_y * ky)
+        raw = solve(m, v, m.initial_state(v, **{"ws1.y": 0.004}), ts, solver="tsit5",
+                    fixed_dt=1e-3, max_steps=1010, track=trk, adjoint=adjoint)
+        return jnp.mean(raw.ys[:, iy] ** 2) * 1e4
+
+    p = jnp.array([25.0, 1.0])
+    g_rev = np.asarray(jax.jit(jax.grad(lambda p: loss(p, "reverse")))(p))
+    g_fwd = np.asarray(jax.jit(jax.jacfwd(lambda p: loss(p, "forward")))(p))
+    assert np.all(g_fwd != 0)
+    np.testing.assert_allclose(g_rev, g_fwd, rtol=1e-9)
+
+
+def test_reverse_mode_through_simulate_adaptive(loco):
+    """jax.grad through simulate (adaptive Tsit5, save grid traced inside its jit) equals
+    forward mode (both differentiate the accepted steps frozen; they differ by round-off in
+    the step sequence, ~5e-10 seen)."""
+
+    def loss(v, adjoint):
+        sol = simulate(loco, v, 0.5, init={"ws1.y": 0.005}, n_save=51, solver="tsit5",
+                       max_steps=4000, adjoint=adjoint)
+        return jnp.mean(sol.y[:, 0] ** 2) * 1e4
+
+    g = float(jax.grad(loss)(30.0, "reverse"))
+    ref = float(jax.jacfwd(loss)(30.0, "forward"))
+    assert g != 0.0
+    np.testing.assert_allclose(g, ref, rtol=1e-8)
 
 
 def test_failed_solve_reports_why(loco):

@@ -9,8 +9,6 @@ from __future__ import annotations
 import copy
 import csv
 import math
-import subprocess
-import sys
 import tomllib
 from pathlib import Path
 
@@ -352,9 +350,7 @@ def test_track_summary():
 
 # ------------------------------------------------------------------------------ CLI
 
-def run_cli(cwd: Path, *args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "wheelrail", *args], check=False, cwd=cwd,
-                          capture_output=True, text=True, timeout=300)
+from helpers import run_cli  # noqa: E402  (in-process wheelrail.cli.main, see tests/helpers.py)
 
 
 def assert_one_line_error(proc, *fragments):

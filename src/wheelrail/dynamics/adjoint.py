@@ -31,8 +31,9 @@ count, so ``checkpoints`` trades memory for nothing but speed, never for correct
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any
 
 import diffrax
 import equinox as eqx
@@ -41,8 +42,8 @@ import jax
 import jax.numpy as jnp
 from jax import lax
 
-__all__ = ["ReplayConfig", "solve_discrete_adjoint", "step_times_constant", "chunk_length",
-           "replay_states"]
+__all__ = ["ReplayConfig", "chunk_length", "replay_states", "solve_discrete_adjoint",
+           "step_times_constant"]
 
 #: saves handled per vectorised block in the backward pass
 _SAVE_BLOCK = 8
@@ -70,12 +71,15 @@ def chunk_length(n_bound: int, checkpoints: int | None) -> int:
     return max(1, math.ceil(n_bound / k))
 
 
-def step_times_constant(t0, t1, dt0, n, n_bound: int):
-    """Step ends of ``diffrax.ConstantStepSize`` (diffrax 0.7.2, ``constant.py``): ``t_1 =
-    min(t0 + dt0, t1)``, ``t_k = t0 + (t1 - t0)·(k/n)``, ``t_n = t1``; entries past ``n`` are
-    ``t1``. ``n`` (traced) is the primal's accepted step count. Shape ``(n_bound + 1,)``."""
+def step_times_constant(t0, t1, dt0, n_bound: int, n=None):
+    """Step ends of ``diffrax.ConstantStepSize`` (diffrax 0.7.2, ``constant.py``): ``n`` steps
+    (default diffrax's ``ceil((t1 - t0)/nextafter(dt0))``; pass the primal's count where it
+    succeeded), ``t_1 = min(t0 + dt0, t1)``, ``t_k = t0 + (t1 - t0)·(k/n)``, ``t_n = t1``;
+    entries past ``n`` are ``t1``. Shape ``(n_bound + 1,)``."""
     k = jnp.arange(n_bound + 1)
     dtype = jnp.result_type(t0, t1, float)
+    if n is None:
+        n = jnp.ceil((t1 - t0) / eqxi.nextafter(jnp.asarray(dt0, dtype))).astype(jnp.int32)
     kf = k.astype(dtype)
     nf = jnp.maximum(n, 1).astype(dtype)
     t = t0 + (t1 - t0) * (kf / nf)
@@ -102,7 +106,8 @@ def _replay_solver(cfg: ReplayConfig):
     solver = cfg.solver
     if isinstance(solver, diffrax.AbstractImplicitSolver) and isinstance(
             cfg.controller, diffrax.AbstractAdaptiveStepSizeController):
-        from diffrax._root_finder import use_stepsize_tol  # diffrax's marker, not re-exported
+        # diffrax's marker for "take the controller's tolerance" (not re-exported)
+        from diffrax._root_finder import use_stepsize_tol
 
         attrs = [a for a in ("rtol", "atol", "norm")
                  if getattr(solver.root_finder, a) is use_stepsize_tol]
@@ -118,7 +123,8 @@ def _split(tree):
 
 def _make_chunk(solver, term, times, n, C, dense_out: bool):
     """``chunk(c, y, state_diff, state_rest, args) -> (y, state, dense)``: steps
-    ``cC … cC + C - 1`` (steps past ``n`` are skipped)."""
+    ``cC … cC + C - 1``; steps past ``n`` (step times ``t1 → t1``) are computed and masked
+    out with ``where``, which on the CPU is cheaper than a ``lax.cond`` per step."""
 
     def chunk(c, y, st_diff, st_rest, args):
         st = eqx.combine(st_diff, st_rest)
@@ -128,17 +134,13 @@ def _make_chunk(solver, term, times, n, C, dense_out: bool):
             k = c * C + j
             ta, tb = times[k], times[k + 1]
 
-            def do(_):
-                y1, _, dense, st1, _ = solver.step(term, ta, tb, y, args, st, False)
-                return (y1, st1), (dense if dense_out else None)
+            y1, _, dense, st1, _ = solver.step(term, ta, tb, y, args, st, False)
+            ok = k < n
 
-            out_shape = jax.eval_shape(do, None)
+            def keep(a, b):
+                return jnp.where(ok, a, b)
 
-            def skip(_):
-                dense = jax.tree.map(lambda s: jnp.zeros(s.shape, s.dtype), out_shape[1])
-                return (y, st), dense
-
-            return lax.cond(k < n, do, skip, None)
+            return (keep(y1, y), jax.tree.map(keep, st1, st)), (dense if dense_out else None)
 
         (y, st), dense = lax.scan(one, (y, st), jnp.arange(C))
         return y, st, dense
@@ -147,8 +149,8 @@ def _make_chunk(solver, term, times, n, C, dense_out: bool):
 
 
 def replay_states(cfg: ReplayConfig, y0, args, times, n):
-    """Forward replay over the frozen steps ``times`` (tests, diagnostics): the state after
-    every step, ``(n_bound, …)``."""
+    """Forward replay over the frozen step times ``times`` (diagnostics): the state after
+    every step, ``(len(times) - 1, …)``; steps past ``n`` repeat the last state."""
     solver = _replay_solver(cfg)
     nb = times.shape[0] - 1
 
@@ -156,8 +158,11 @@ def replay_states(cfg: ReplayConfig, y0, args, times, n):
         y, st = carry
         y1, _, _, st1, _ = solver.step(cfg.term, times[k], times[k + 1], y, args, st, False)
         ok = k < n
-        return (jnp.where(ok, y1, y), jax.tree.map(lambda a, b: jnp.where(ok, a, b), st1, st)), \
-            jnp.where(ok, y1, y)
+
+        def keep(a, b):
+            return jnp.where(ok, a, b)
+
+        return (keep(y1, y), jax.tree.map(keep, st1, st)), keep(y1, y)
 
     st0 = solver.init(cfg.term, times[0], times[1], y0, args)
     return lax.scan(one, (y0, st0), jnp.arange(nb))[1]
@@ -178,7 +183,7 @@ def _vjp(cfg: ReplayConfig, times, n, y0, args, ts, ct_ys, want_y0: bool, args_m
     a_zero = jax.tree.map(jnp.zeros_like, a_diff)
 
     st0_full = solver.init(term, times[0], times[1], y0, args)
-    st0_diff, st_rest0 = _split(st0_full)
+    st0_diff = _split(st0_full)[0]
 
     chunk_nd = _make_chunk(solver, term, times, n, C, dense_out=False)
     chunk_d = _make_chunk(solver, term, times, n, C, dense_out=True)
@@ -271,11 +276,11 @@ def _solve(inputs, primal, cfg, ts):
 def _solve_fwd(perturbed, inputs, primal, cfg, ts):
     y0, args = inputs
     out = primal(y0, args, ts)
-    return out, out[2]
+    return out, (out[1], out[2])
 
 
 @_solve.def_bwd
-def _solve_bwd(n_primal, grad_out, perturbed, inputs, primal, cfg, ts):
+def _solve_bwd(residuals, grad_out, perturbed, inputs, primal, cfg, ts):
     y0, args = inputs
     pert_y0, pert_args = perturbed
     ct_ys = grad_out[0]
@@ -283,9 +288,13 @@ def _solve_bwd(n_primal, grad_out, perturbed, inputs, primal, cfg, ts):
         return None, jax.tree.map(lambda _: None, args)
     t0, t1 = ts[0], ts[-1]
     nb = cfg.n_bound or cfg.max_steps
+    result, n_primal = residuals
     if isinstance(cfg.controller, diffrax.ConstantStepSize):
-        n = jnp.minimum(n_primal, nb)
-        times = step_times_constant(t0, t1, cfg.dt0, n, nb)
+        n = jnp.minimum(n_primal, nb)  # steps the primal took (fewer if it failed)
+        formula = jnp.ceil((t1 - t0) / eqxi.nextafter(jnp.asarray(cfg.dt0, t1.dtype)))
+        # a successful primal took exactly its num_steps: use its count, not a recomputed one
+        n_grid = jnp.where(result == 0, n, formula.astype(n.dtype))
+        times = step_times_constant(t0, t1, cfg.dt0, nb, n_grid)
     else:
         times, n = _recorded_step_times(cfg, t0, t1, y0, args)
     args_mask = jax.tree.map(lambda p: bool(p), pert_args)

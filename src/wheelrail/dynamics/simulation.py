@@ -3,9 +3,12 @@
 The solve uses x64, an adaptive step-size controller, ``SaveAt`` on a user grid and
 ``throw=False``: a solve that fails returns its result code and message in
 :attr:`Solution.result` / :attr:`Solution.message` (and NaN beyond the failure) instead of
-raising inside a ``vmap`` or a fit. Gradients: ``jax.grad`` through :func:`simulate` uses
-diffrax's ``RecursiveCheckpointAdjoint`` (``adjoint="reverse"``, default);
-``jax.jacfwd``/``jax.jvp`` need ``adjoint="forward"`` (``diffrax.ForwardMode``).
+raising inside a ``vmap`` or a fit. Gradients: ``jax.grad`` through :func:`solve` /
+:func:`simulate` (``adjoint="reverse"``, default) keeps diffrax's forward values and replaces
+the reverse pass by the discrete adjoint of :mod:`wheelrail.dynamics.adjoint`, correct whatever
+the run length, save grid and checkpoint count (diffrax 0.7.2's ``RecursiveCheckpointAdjoint``
+is not: docs/adjoint.md); ``jax.jacfwd``/``jax.jvp`` need ``adjoint="forward"``
+(``diffrax.ForwardMode``).
 
 Solvers: ``"kvaerno5"`` (an L-stable ESDIRK method, fit for the stiffness of creep damping,
 whose time constants ``m·V/(2 f22)`` fall below a millisecond at low speed: at 2 m/s it needs
@@ -32,7 +35,8 @@ __all__ = ["simulate", "solve", "Solution", "make_solver", "make_adjoint", "choo
            "result_message", "STIFF_SPEED", "CHECKPOINTS"]
 
 #: Default checkpoints of the reverse-mode adjoint (see :func:`solve`); an argument of
-#: :func:`solve`/:func:`simulate`, never changed at run time.
+#: :func:`solve`/:func:`simulate`, never changed at run time. With ``adjoint="reverse"`` it
+#: only sets the chunking of the discrete adjoint (memory and speed, not the result).
 CHECKPOINTS = 128
 
 #: Below this running speed [m/s] ``solver="auto"`` uses the implicit Kvaerno5.
@@ -74,7 +78,9 @@ def make_solver(name, rtol: float, atol: float):
 
 def make_adjoint(adjoint, checkpoints: int | None = CHECKPOINTS):
     """The adjoint object: a ``diffrax.AbstractAdjoint`` as it is, ``"forward"`` →
-    ``diffrax.ForwardMode()``, ``"reverse"`` → ``RecursiveCheckpointAdjoint(checkpoints)``."""
+    ``diffrax.ForwardMode()``, ``"reverse"`` → ``RecursiveCheckpointAdjoint(checkpoints)``.
+    :func:`solve` passes the ``"reverse"`` one to diffrax for the forward values only; its
+    gradient comes from :mod:`wheelrail.dynamics.adjoint` (docs/adjoint.md)."""
     if isinstance(adjoint, diffrax.AbstractAdjoint):
         return adjoint
     if adjoint == "forward":
@@ -167,10 +173,17 @@ def solve(
 
     Options are objects, as in diffrax, with strings as shorthands: ``solver`` a
     ``diffrax.AbstractSolver`` or ``"auto"``/``"tsit5"``/``"dopri5"``/``"kvaerno5"``/
-    ``"kvaerno3"``; ``adjoint`` a ``diffrax.AbstractAdjoint`` or ``"reverse"``
-    (``RecursiveCheckpointAdjoint(checkpoints=checkpoints)``) / ``"forward"``
-    (``ForwardMode``, for ``jax.jacfwd``/``jax.jvp``); ``stepsize_controller`` a
-    ``diffrax.AbstractStepSizeController`` replacing the PID controller at ``rtol``/``atol``."""
+    ``"kvaerno3"``; ``adjoint`` a ``diffrax.AbstractAdjoint`` (used as it is) or ``"reverse"``
+    / ``"forward"`` (``ForwardMode``, for ``jax.jacfwd``/``jax.jvp``); ``stepsize_controller``
+    a ``diffrax.AbstractStepSizeController`` replacing the PID controller at ``rtol``/``atol``.
+
+    ``adjoint="reverse"``: the values are diffrax's (``RecursiveCheckpointAdjoint(checkpoints)``
+    as before, unchanged to the bit); ``jax.grad`` uses the discrete adjoint of
+    :func:`wheelrail.dynamics.adjoint.solve_discrete_adjoint`: the derivative of the discrete
+    map with the accepted step times frozen (for constant steps: the map itself), exact to
+    round-off for any run length, save grid and ``checkpoints`` (which only sets the chunk
+    length of its two-level checkpointing). Works under ``vmap``; ``ts`` is not
+    differentiable. A ``ClipStepSizeController`` with ``jump_ts`` keeps diffrax's adjoint."""
     args = model.run_args(speed, track, s0)
     ts = jnp.asarray(ts, dtype=float)
     slv, ctrl = make_solver(choose_solver(solver, speed), rtol, atol)
