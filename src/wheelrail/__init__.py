@@ -125,7 +125,7 @@ from .io import data_path as data_path  # noqa: E402
 from .io import solution_columns as solution_columns  # noqa: E402
 from .io import write_csv as write_csv  # noqa: E402
 from .jobs import run_fit_config as run_fit_config  # noqa: E402
-from . import analysis, contact, dynamics, io, jobs, plotting, profiles, track  # noqa: E402
+from . import analysis, contact, dynamics, io, jobs, plotting, profiles, track  # noqa: E402, F401
 
 __version__ = "0.1.0"
 

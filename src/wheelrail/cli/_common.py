@@ -114,3 +114,8 @@ def add_speed(p) -> None:
 def add_config(p, page: str) -> None:
     """The positional CONFIG.toml, documented on ``page``."""
     p.add_argument("config", metavar="CONFIG.toml", help=f"configuration file ({page})")
+
+
+def add_positive(p, flag: str, default, help: str) -> None:
+    """An option ``flag`` taking a finite number > 0 (``default`` when absent)."""
+    p.add_argument(flag, type=positive(flag), default=default, help=help)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ._common import InputError, add_command, add_vehicle, load_vehicle, positive
+from ._common import InputError, add_command, add_positive, add_vehicle, load_vehicle
 
 __all__ = ["cmd_critical_speed", "register"]
 
@@ -23,50 +23,24 @@ def register(subparsers):
     )
     add_vehicle(p)
     p.add_argument("--out", required=True, help="output folder")
-    p.add_argument(
-        "--v-min", type=positive("--v-min"), default=10.0, help="lowest speed, m/s (default 10)"
-    )
-    p.add_argument(
-        "--v-max", type=positive("--v-max"), default=50.0, help="highest speed, m/s (default 50)"
-    )
+    add_positive(p, "--v-min", 10.0,
+        "lowest speed, m/s (default 10)")
+    add_positive(p, "--v-max", 50.0,
+        "highest speed, m/s (default 50)")
     p.add_argument("--n", type=int, default=21, help="speeds in the sweep (>= 2, default 21)")
-    p.add_argument(
-        "--t-end",
-        type=positive("--t-end"),
-        default=40.0,
-        help="duration of each run, s (default 40)",
-    )
-    p.add_argument(
-        "--window",
-        type=positive("--window"),
-        default=None,
-        help="length of each of the two measuring windows, s (default t_end/6)",
-    )
-    p.add_argument(
-        "--kick",
-        type=positive("--kick"),
-        default=None,
-        help="initial lateral displacement of the leading bogie and its wheelsets, m "
-        "(default: flange clearance + 1 mm)",
-    )
-    p.add_argument(
-        "--threshold",
-        type=positive("--threshold"),
-        default=1e-3,
-        help="limit-cycle amplitude threshold, m (default 0.001)",
-    )
-    p.add_argument(
-        "--tol",
-        type=positive("--tol"),
-        default=0.1,
-        help="width to which the bracket is bisected, m/s (default 0.1)",
-    )
-    p.add_argument(
-        "--fixed-dt",
-        type=positive("--fixed-dt"),
-        default=None,
-        help="constant step, s (default: adaptive Tsit5)",
-    )
+    add_positive(p, "--t-end", 40.0,
+        "duration of each run, s (default 40)")
+    add_positive(p, "--window", None,
+        "length of each of the two measuring windows, s (default t_end/6)")
+    add_positive(p, "--kick", None,
+        "initial lateral displacement of the leading bogie and its wheelsets, m "
+        "(default: flange clearance + 1 mm)")
+    add_positive(p, "--threshold", 1e-3,
+        "limit-cycle amplitude threshold, m (default 0.001)")
+    add_positive(p, "--tol", 0.1,
+        "width to which the bracket is bisected, m/s (default 0.1)")
+    add_positive(p, "--fixed-dt", None,
+        "constant step, s (default: adaptive Tsit5)")
     p.add_argument(
         "--mode",
         choices=("any", "bogie"),

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import sys
 
-from ._common import InputError, add_command, positive
+from ._common import InputError, add_command, add_positive
 
 __all__ = ["AMPLITUDES_MM", "cmd_conicity", "cmd_profiles", "register"]
 
@@ -133,27 +133,18 @@ def cmd_profiles(args) -> int:
 
 
 def _add_pair_options(p):
-    p.add_argument(
-        "--gauge", type=positive("--gauge"), default=1.435, help="track gauge, m (default 1.435)"
-    )
+    add_positive(p, "--gauge", 1.435,
+        "track gauge, m (default 1.435)")
     p.add_argument(
         "--cant",
         type=float,
         default=0.025,
         help="rail inclination, e.g. 0.025 for 1:40 (default), 0.05 for 1:20",
     )
-    p.add_argument(
-        "--taping-half",
-        type=positive("--taping-half"),
-        default=None,
-        help="half distance between the taping lines, m (default 0.75 for 1435 mm, 0.79 for 1520 mm)",
-    )
-    p.add_argument(
-        "--u-max",
-        type=positive("--u-max"),
-        default=0.012,
-        help="largest wheelset shift tabulated, m (default 0.012)",
-    )
+    add_positive(p, "--taping-half", None,
+        "half distance between the taping lines, m (default 0.75 for 1435 mm, 0.79 for 1520 mm)")
+    add_positive(p, "--u-max", 0.012,
+        "largest wheelset shift tabulated, m (default 0.012)")
 
 
 def register(sub) -> None:
@@ -170,12 +161,8 @@ def register(sub) -> None:
     co.add_argument("--delta-r", metavar="FILE.csv", help="Δr(y) table, columns y_mm,delta_r_mm")
     co.add_argument("--wheel", help="wheel profile: built-in name or .prw/.csv file")
     co.add_argument("--rail", help="rail profile: built-in name or .prr/.csv file")
-    co.add_argument(
-        "--r0",
-        type=positive("--r0"),
-        default=0.46,
-        help="nominal rolling radius, m (default 0.46)",
-    )
+    add_positive(co, "--r0", 0.46,
+        "nominal rolling radius, m (default 0.46)")
     co.add_argument(
         "--method",
         choices=["B", "C"],
@@ -194,7 +181,8 @@ def register(sub) -> None:
     )
     pr.add_argument("wheel", metavar="WHEEL", help="built-in name or .prw/.csv file")
     pr.add_argument("rail", metavar="RAIL", help="built-in name or .prr/.csv file")
-    pr.add_argument("--r0", type=positive("--r0"), default=0.46, help="nominal rolling radius, m")
+    add_positive(pr, "--r0", 0.46,
+        "nominal rolling radius, m")
     pr.add_argument(
         "--plot", help="write a PNG: profiles, contact points, Δr(y), contact angle, conicity"
     )

@@ -9,6 +9,7 @@ import sys
 from ._common import (
     InputError,
     add_command,
+    add_positive,
     add_speed,
     add_vehicle,
     count,
@@ -205,8 +206,10 @@ def register(sub) -> None:
     )
     add_vehicle(st)
     st.add_argument("--json", action="store_true", help="print JSON")
-    st.add_argument("--v-min", type=positive("--v-min"), default=1.0, help="lowest speed, m/s")
-    st.add_argument("--v-max", type=positive("--v-max"), default=150.0, help="highest speed, m/s")
+    add_positive(st, "--v-min", 1.0,
+        "lowest speed, m/s")
+    add_positive(st, "--v-max", 150.0,
+        "highest speed, m/s")
 
     pp = add_command(
         sub,
@@ -221,7 +224,6 @@ def register(sub) -> None:
     pp.add_argument(
         "--vehicle", default="loco_2te116_worn", help="vehicle (default: loco_2te116_worn)"
     )
-    pp.add_argument(
-        "--t-end", type=positive("--t-end"), default=20.0, help="duration of each run, s"
-    )
+    add_positive(pp, "--t-end", 20.0,
+        "duration of each run, s")
     pp.add_argument("--quiet", action="store_true", help="no progress bar")
