@@ -22,7 +22,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 import wheelrail as wr
-from wheelrail.dynamics.simulation import _scaled_field, _state_scale, solve
+from wheelrail.dynamics.simulation import scaled_field, state_scale, solve
 
 RTOL, ATOL = 1e-6, 1e-8
 T_END, SPEED = 10.0, 30.0
@@ -78,8 +78,8 @@ def main(argv=None):
 
     # SciPy LSODA on the same jitted vector field, same scaled variables and tolerances
     args = model.run_args(SPEED)
-    scale = _state_scale(model, args.speed)
-    f_jit = jax.jit(lambda t, z: _scaled_field(t, z, (args, scale)))
+    scale = state_scale(model, args.speed)
+    f_jit = jax.jit(lambda t, z: scaled_field(t, z, (args, scale)))
     f_jit(0.0, y0 / scale).block_until_ready()
     z0 = np.asarray(y0 / scale)
     n_calls = [0]

@@ -34,7 +34,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 import wheelrail as wr
-from wheelrail.dynamics.simulation import _scaled_field, _state_scale, solve
+from wheelrail.dynamics.simulation import scaled_field, state_scale, solve
 from wheelrail.analysis.sweep import DEFAULT_SAVE_HZ, run_sweep
 
 RTOL, ATOL = 1e-6, 1e-8  # as bench_core.py
@@ -81,8 +81,8 @@ def bench_scipy(model, speeds, t_end, ts):
     times, calls = [], []
     for v in speeds:
         args = model.run_args(float(v))
-        scale = _state_scale(model, args.speed)
-        f_jit = jax.jit(lambda t, z, a=args, s=scale: _scaled_field(t, z, (a, s)))
+        scale = state_scale(model, args.speed)
+        f_jit = jax.jit(lambda t, z, a=args, s=scale: scaled_field(t, z, (a, s)))
         y0 = model.initial_state(float(v), **KICK)
         z0 = np.asarray(y0 / scale)
         f_jit(0.0, z0).block_until_ready()

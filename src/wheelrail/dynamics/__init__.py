@@ -6,10 +6,10 @@ contact-geometry interface).
 """
 
 from .adjoint import ReplayConfig as ReplayConfig
-from .adjoint import solve_discrete_adjoint as solve_discrete_adjoint
-from .adjoint import step_times_constant as step_times_constant
 from .adjoint import chunk_length as chunk_length
 from .adjoint import replay_states as replay_states
+from .adjoint import solve_discrete_adjoint as solve_discrete_adjoint
+from .adjoint import step_times_constant as step_times_constant
 from .initial import LEADING_STATES as LEADING_STATES
 from .initial import lateral_kick as lateral_kick
 from .parameters import FIELDS as FIELDS
@@ -31,6 +31,8 @@ from .simulation import make_adjoint as make_adjoint
 from .simulation import choose_solver as choose_solver
 from .simulation import postprocess as postprocess
 from .simulation import result_message as result_message
+from .simulation import scaled_field as scaled_field
+from .simulation import state_scale as state_scale
 from .simulation import STIFF_SPEED as STIFF_SPEED
 from .simulation import CHECKPOINTS as CHECKPOINTS
 from .stability import BOGIE_MODE_RATIO as BOGIE_MODE_RATIO

@@ -32,7 +32,7 @@ from .adjoint import ReplayConfig, solve_discrete_adjoint
 from .vehicle import VehicleModel, vector_field
 
 __all__ = ["simulate", "solve", "Solution", "make_solver", "make_adjoint", "choose_solver", "postprocess",
-           "result_message", "STIFF_SPEED", "CHECKPOINTS"]
+           "result_message", "scaled_field", "state_scale", "STIFF_SPEED", "CHECKPOINTS"]
 
 #: Default checkpoints of the reverse-mode adjoint (see :func:`solve`); an argument of
 #: :func:`solve`/:func:`simulate`, never changed at run time. With ``adjoint="reverse"`` it
@@ -165,7 +165,7 @@ def solve(
 
     Pure and differentiable; returns the saved states, the result code and the step count.
     The state vector's scale is mixed (metres, radians, rad/s), so the absolute tolerance is
-    applied per component after scaling by :func:`_state_scale`. ``fixed_dt`` replaces the
+    applied per component after scaling by :func:`state_scale`. ``fixed_dt`` replaces the
     adaptive controller by constant steps (for derivative checks against finite differences,
     which then differentiate exactly the same discrete map). ``track``: a
     :class:`wheelrail.track.layout.Track` (None: straight, perfect track), with the vehicle's reference
@@ -192,8 +192,8 @@ def solve(
     if fixed_dt is not None:
         ctrl, dt0 = diffrax.ConstantStepSize(), fixed_dt
     adj = make_adjoint(adjoint, checkpoints)
-    scale = _state_scale(model, args.speed)
-    term = diffrax.ODETerm(_scaled_field)
+    scale = state_scale(model, args.speed)
+    term = diffrax.ODETerm(scaled_field)
 
     def primal(z0, run_scale, ts):
         sol = diffrax.diffeqsolve(
@@ -233,12 +233,14 @@ def _step_bound(ts, dt0, max_steps: int, ctrl) -> int:
     return int(min(max_steps, max(n, 1) + 2))
 
 
-def _scaled_field(t, z, args):
+def scaled_field(t, z, args):
+    """The vehicle's vector field on the scaled state ``z = y / scale`` (what the solvers
+    integrate); ``args = (run_args, scale)``."""
     run, scale = args
     return vector_field(t, z * scale, run) / scale
 
 
-def _state_scale(model: VehicleModel, speed):
+def state_scale(model: VehicleModel, speed):
     """Typical magnitudes of the states: 10 mm, 3 mrad, their rates at V, and V/r0 for spin."""
     nq = model.n_q
     names = model.state_names()
