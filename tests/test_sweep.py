@@ -358,7 +358,7 @@ def test_chunking_gives_the_same_table(ws, base_points, whole):
 def test_histories_and_table_columns(whole, base_points):
     tab = whole.table
     assert list(tab) == ["speed", "flange.f0", *sw.DEFAULT_METRICS, "success", "message",
-                         "steps"]
+                         "steps", "status", "t_limit_s"]
     assert whole.histories["ws1.y"].shape == (7, whole.histories["t"].size)
     np.testing.assert_array_equal(tab["speed"], base_points["speed"])
     h = whole.histories["ws1.y"]

@@ -34,6 +34,8 @@ jax.config.update("jax_enable_x64", True)
 
 
 from ._util import InputError as InputError  # noqa: E402
+from ._util import RangeWarning as RangeWarning  # noqa: E402
+from ._util import range_checks as range_checks  # noqa: E402
 from ._util import SolveError as SolveError  # noqa: E402
 from .contact import POLACH_DRY as POLACH_DRY  # noqa: E402
 from .contact import POLACH_WET as POLACH_WET  # noqa: E402
@@ -88,6 +90,9 @@ from .dynamics import set_parameter as set_parameter  # noqa: E402
 from .dynamics import with_parameters as with_parameters  # noqa: E402
 from .dynamics import ParameterError as ParameterError  # noqa: E402
 from .analysis import climb_risk as climb_risk  # noqa: E402
+from .analysis import LimitState as LimitState  # noqa: E402
+from .analysis import limit_criteria as limit_criteria  # noqa: E402
+from .analysis import run_limit_state as run_limit_state  # noqa: E402
 from .analysis import nadal_limit as nadal_limit  # noqa: E402
 from .analysis import prudhomme_limit as prudhomme_limit  # noqa: E402
 from .analysis import y_over_q_from_contact as y_over_q_from_contact  # noqa: E402
@@ -144,10 +149,12 @@ __all__ = [
     "hunting_metrics", "identifiability", "kalker_coefficients", "kalker_stiffness",
     "load_adhesion_curve", "load_fit_config", "load_irregularity", "load_profile",
     "load_sensitivity_config", "load_sweep_config", "load_time_history", "load_track",
-    "load_vehicle", "nadal_limit", "nonlinear_critical_speed", "normalise_gauge",
-    "parameter_names", "parameter_table", "prudhomme_limit", "run_fit_config", "run_sweep",
+    "load_vehicle", "LimitState", "limit_criteria", "nadal_limit", "nonlinear_critical_speed",
+    "normalise_gauge",
+    "parameter_names", "parameter_table", "prudhomme_limit", "run_fit_config",
+    "run_limit_state", "run_sweep",
     "sensitivities", "set_parameter", "simulate", "solution_columns", "solve",
     "stability_map", "straight_track", "tkachenko_k", "total_reaction", "tread_creepages",
     "vector_field", "vehicle_from_dict", "wheelset_contact", "with_parameters", "worn_wheel",
-    "write_csv", "y_over_q_from_contact",
+    "write_csv", "y_over_q_from_contact", "RangeWarning", "range_checks",
 ]

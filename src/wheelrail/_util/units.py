@@ -28,6 +28,7 @@ UNITS: dict[str, dict[str, float]] = {
     "inertia": {"kgm2": 1.0, "tm2": 1e3},
     "speed": {"m/s": 1.0, "km/h": 1.0 / 3.6},
     "time": {"s": 1.0, "ms": 1e-3},
+    "angular_speed": {"rad/s": 1.0, "mrad/s": 1e-3, "deg/s": _DEG},
     "pressure": {"pa": 1.0, "kpa": 1e3, "mpa": 1e6, "gpa": 1e9, "n/m2": 1.0, "n/mm2": 1e6},
     "dimensionless": {"": 1.0, "-": 1.0},
 }

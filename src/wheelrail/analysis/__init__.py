@@ -1,5 +1,5 @@
 """Computations on top of the vehicle: sweeps, sensitivities, critical speeds, identification,
-safety indicators and run metrics.
+safety indicators, limit states (derailment, flange climb, wheel lift) and run metrics.
 
 Imports ``dynamics``, ``profiles``, ``contact``, ``track``, ``_util``; never ``io``, ``plotting``,
 ``jobs`` or ``cli``.
@@ -34,6 +34,23 @@ from .identification import fit as fit
 from .identification import identifiability as identifiability
 from .identification import gauge_check as gauge_check
 from .identification import combination_label as combination_label
+from .limit_states import CLIMB_DISTANCE as CLIMB_DISTANCE
+from .limit_states import FLANGE_HEIGHT as FLANGE_HEIGHT
+from .limit_states import LIFT_FRACTION as LIFT_FRACTION
+from .limit_states import LIFT_TIME as LIFT_TIME
+from .limit_states import LIMIT_CODES as LIMIT_CODES
+from .limit_states import LIMIT_STATES as LIMIT_STATES
+from .limit_states import LIMIT_STATE_CRITERIA as LIMIT_STATE_CRITERIA
+from .limit_states import LimitCriteria as LimitCriteria
+from .limit_states import LimitState as LimitState
+from .limit_states import first_held as first_held
+from .limit_states import first_limit_state as first_limit_state
+from .limit_states import limit_criteria as limit_criteria
+from .limit_states import limit_message as limit_message
+from .limit_states import limit_state_codes as limit_state_codes
+from .limit_states import limit_state_times as limit_state_times
+from .limit_states import reduce_times as reduce_times
+from .limit_states import run_limit_state as run_limit_state
 from .metrics import hunting_metrics as hunting_metrics
 from .paper_metrics import PAPER_VALUES as PAPER_VALUES
 from .paper_metrics import TOLERANCES as TOLERANCES

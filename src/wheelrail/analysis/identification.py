@@ -648,7 +648,7 @@ def identifiability(residual_fn, values: dict, names, id_tol: float = 0.02,
     fit at ``values`` (see module docstring). ``names`` are the free parameters."""
     names = tuple(names)
     jac = log_jacobian(residual_fn, values, names)
-    r = np.asarray(residual_fn({k: jnp.asarray(v) for k, v in values.items()})
+    r = np.asarray(jax.jit(residual_fn)({k: jnp.asarray(v) for k, v in values.items()})
                    if residuals is None else residuals)
     m, p = jac.shape
     u, s, vt = np.linalg.svd(jac, full_matrices=False)

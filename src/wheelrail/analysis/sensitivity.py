@@ -146,13 +146,8 @@ def _default_init(model, kick):
 
 def _run(model, speed, t_end, init, kick, fixed_dt, n_save, solver, rtol, atol, max_steps,
          adjoint):
-    """One straight-track solve of ``model``; returns (ts as NumPy, ys).
-
-    Constant steps in reverse mode store every step (checkpoints = steps): exact and cheaper
-    (no recomputation). With solve's default of 128 checkpoints, diffrax 0.7.2 / equinox
-    0.13.8 returned reverse-mode derivatives of a 2.5 s, 2500-step run that differed from
-    forward mode and finite differences by 3.6e-5 (relative), while 2.0, 3.0 and 4.0 s runs
-    agreed to 1e-8 or better (tests/test_sensitivity.py guards this)."""
+    """One straight-track solve of ``model``; returns (ts as NumPy, ys). Reverse mode goes through :func:`~wheelrail.dynamics.simulation.solve`'s discrete adjoint
+    (exact for any run length and checkpoint count, docs/adjoint.md)."""
     from ..dynamics.simulation import solve
 
     if n_save is None:
@@ -162,9 +157,8 @@ def _run(model, speed, t_end, init, kick, fixed_dt, n_save, solver, rtol, atol, 
     y0 = model.initial_state(speed, **(init if init is not None else _default_init(model, kick)))
     if max_steps is None:
         max_steps = int(math.ceil(t_end / fixed_dt)) + 16 if fixed_dt else 200_000
-    extra = {"checkpoints": max_steps} if (fixed_dt and adjoint == "reverse") else {}
     raw = solve(model, speed, y0, jnp.asarray(ts), solver=solver, rtol=rtol, atol=atol,
-                max_steps=max_steps, adjoint=adjoint, fixed_dt=fixed_dt, **extra)
+                max_steps=max_steps, adjoint=adjoint, fixed_dt=fixed_dt)
     return ts, raw.ys
 
 

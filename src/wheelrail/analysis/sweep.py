@@ -15,9 +15,13 @@ and its wheelsets displaced by 8 mm), saves wheelset 1's lateral displacement on
 (200 Hz by default) and reduces each run to a few metrics inside the batched JAX function
 (:data:`METRICS`; ``period`` and ``wavelength`` come from the zero crossings of the saved
 ``ws1.y``, in numpy, after each chunk). A failed solve (diffrax result ≠ 0, or a non-finite
-state) is a row with ``success = False``, diffrax's message and NaN metrics; the other rows of
-its batch are unaffected (the failed run's states are replaced before post-processing, so no
-NaN spreads).
+state) is a row with ``success = False``, ``status = "failed"``, diffrax's message and NaN
+metrics; the other rows of its batch are unaffected (the failed run's states are replaced
+before post-processing, so no NaN spreads). Every run is also checked for the limit states of
+:mod:`wheelrail.analysis.limit_states` (derailment, flange climb, wheel lift) over the whole
+run, inside the batched function: a run that reaches one keeps its metrics but is a row with
+``success = False``, ``status`` the state, ``t_limit_s`` its time and a message such as
+``derailed at t = 0.325 s (…)``; it is never reported as a success.
 
 How it runs
 -----------
@@ -107,8 +111,9 @@ DEFAULT_SAVE_HZ = 200.0
 #: temporaries). Calibrated with ``jax.jit(...).lower(...).compile().memory_analysis()`` on CPU:
 #: the compiled chunk function's temporaries per point were 0.043 MB (wheelset_elastic) and
 #: 0.29 MB (loco_2te116_worn) for 401 saved times, about half of this estimate (XLA fuses the
-#: contact post-processing, so it adds little). ``SweepResult.info["chunk_mb_compiled"]``
-#: reports the measured figure of each sweep.
+#: contact post-processing, so it adds little). With the limit-state check (chunks of 8, 2001
+#: saved times): 0.41 MB and 2.39 MB per point, about 0.7 of the estimate.
+#: ``SweepResult.info["chunk_mb_compiled"]`` reports the measured figure of each sweep.
 MEMORY_FACTOR = 1.5
 
 #: How to install the optional Dask backend.
@@ -191,10 +196,11 @@ def _columns(points) -> tuple[dict, list]:
 
 def estimate_point_mb(model, n_save: int) -> float:
     """Rough memory of one point of a batch [MB]: the saved states (diffrax's buffer and the
-    masked copy), a few per-wheel contact arrays and ws1.y on the saved grid, 8 bytes each,
-    times :data:`MEMORY_FACTOR` for solver and XLA temporaries. Conservative by about 2x on
-    CPU (see :data:`MEMORY_FACTOR`)."""
-    per_t = 2 * model.n_state + 2 * 2 * model.n_wheelsets + 4
+    masked copy), a few per-wheel contact arrays and ws1.y on the saved grid, and the
+    temporaries of the limit-state check (:mod:`wheelrail.analysis.limit_states`: about three
+    per-wheel arrays), 8 bytes each, times :data:`MEMORY_FACTOR` for solver and XLA
+    temporaries. Conservative by about 1.5x on CPU (see :data:`MEMORY_FACTOR`)."""
+    per_t = 2 * model.n_state + (2 + 3) * 2 * model.n_wheelsets + 4
     return MEMORY_FACTOR * n_save * per_t * 8 / 2**20 + 0.01
 
 
@@ -238,6 +244,7 @@ class _Spec:
         return h.hexdigest()
 
     def batch_fn(self):
+        from .limit_states import limit_criteria, limit_state_times, reduce_times
         from .safety import wheel_y_over_q
         from ..dynamics.simulation import postprocess, solve
 
@@ -271,7 +278,11 @@ class _Spec:
                 yq = wheel_y_over_q(con.Y[i0:], model.wheelsets.wheel_load[:, None])
                 out["max_Y_over_Q"] = jnp.max(yq)
             out = {k: jnp.where(ok, v, nan) for k, v in out.items()}
-            return out, jnp.where(ok, y1, nan), raw.result, raw.num_steps, ok
+            # limit states over the whole run (wheelrail.analysis.limit_states)
+            crit = limit_criteria(model)
+            lim = reduce_times(limit_state_times(ts, con, model.wheelsets.wheel_load, speed,
+                                                 crit, geometry=model.geometry))
+            return out, jnp.where(ok, y1, nan), raw.result, raw.num_steps, ok, (lim, crit)
 
         def batch(dyn, speeds, pvals):
             return jax.vmap(one, in_axes=(None, 0, 0))(dyn, speeds, pvals)
@@ -280,11 +291,13 @@ class _Spec:
 
     def finish(self, out, n_real: int) -> dict:
         """numpy columns of a computed chunk (its first ``n_real`` rows): metrics, success,
-        message, steps, and the period from the saved ws1.y; plus ``_ws1_y`` with histories."""
+        message, steps, status, t_limit_s, and the period from the saved ws1.y; plus ``_ws1_y``
+        with histories."""
+        from .limit_states import first_limit_state
         from .metrics import hunting_metrics
         from ..dynamics.simulation import result_message
 
-        mets, y1, result, steps, ok = jax.device_get(out)
+        mets, y1, result, steps, ok, (lim, crit) = jax.device_get(out)
         y1 = np.asarray(y1)[:n_real]
         result = np.asarray(result)[:n_real]
         ok = np.asarray(ok)[:n_real]
@@ -294,16 +307,27 @@ class _Spec:
             for i in np.nonzero(ok)[0]:
                 per[i] = hunting_metrics(self.ts, y1[i], self.settle)["period"]
             cols["period"] = per
-        cols["success"] = ok.astype(bool)
-        msgs = []
-        for c, good in zip(result, ok):
+        msgs, status, t_lim = [], [], np.full(n_real, np.nan)
+        for i, (c, good) in enumerate(zip(result, ok)):
             if good:
-                msgs.append("success")
-            elif int(c) == 0:
-                msgs.append("non-finite state (diffrax reported success)")
+                row = {k: tuple(np.asarray(a)[i] for a in v) for k, v in lim.items()}
+                state = first_limit_state(row)
+                if state.reached:
+                    crit_i = jax.tree_util.tree_map(lambda a, i=i: np.asarray(a)[i], crit)
+                    state = first_limit_state(row, crit_i.describe())
+                    t_lim[i] = state.t
+                msgs.append(state.message)
+                status.append(state.status)
             else:
-                msgs.append(result_message(int(c)))
+                msgs.append("non-finite state (diffrax reported success)" if int(c) == 0
+                            else result_message(int(c)))
+                status.append("failed")
+        status = np.asarray(status, dtype=object)
+        # a physical limit state is never a success (the solve itself may have succeeded)
+        cols["success"] = status == "success"
         cols["message"] = np.asarray(msgs, dtype=object)
+        cols["status"] = status
+        cols["t_limit_s"] = t_lim
         cols["steps"] = np.asarray(steps, dtype=np.int64)[:n_real]
         if self.keep_histories:
             cols["_ws1_y"] = y1
@@ -400,8 +424,12 @@ class SweepResult:
     """Outcome of :func:`run_sweep`.
 
     ``table``: dict of numpy columns, one row per point in the order given: every parameter
-    (``speed``, ``flange.f0`` …), every metric, ``success`` (bool), ``message`` (diffrax's, or
-    ``"success"``), ``steps`` (accepted solver steps). ``histories`` (with
+    (``speed``, ``flange.f0`` …), every metric, ``success`` (bool: the solve succeeded *and* no
+    limit state was reached), ``message`` (``"success"``, the limit state as ``"derailed at t =
+    0.325 s (…)"``, or diffrax's reason), ``steps`` (accepted solver steps), ``status``
+    (``success``, ``derailed``, ``flange_climb``, ``wheel_lift`` or ``failed``) and
+    ``t_limit_s`` (the time the limit state was reached [s], NaN without one;
+    :mod:`wheelrail.analysis.limit_states`). ``histories`` (with
     ``keep_histories=True``): ``{"t": (n_save,), "ws1.y": (n_points, n_save)}`` (NaN rows for
     failed runs). ``axes``: the parameter names in axis order; ``info``: chunking, devices,
     timings [s] (``compile_s``, ``run_s``, ``wall_s``) and step counts; ``units``: the SI unit
@@ -421,7 +449,37 @@ class SweepResult:
 
     @property
     def n_failed(self) -> int:
+        """Points whose solve failed (``status == "failed"``; limit states are not counted)."""
+        if "status" in self.table:
+            return int(np.sum(np.asarray(self.table["status"]) == "failed"))
         return int(np.sum(~self.table["success"]))
+
+    @property
+    def n_limit_states(self) -> int:
+        """Points that reached a limit state (derailed, flange climb, wheel lift)."""
+        if "status" not in self.table:
+            return 0
+        st = np.asarray(self.table["status"])
+        return int(np.sum((st != "failed") & (st != "success")))
+
+    def limit_state_lines(self, max_lines: int = 10) -> list[str]:
+        """One line per point that reached a limit state (the first ``max_lines``, then a
+        count): its grid values in SI and the limit state with its time, e.g. ``speed = 108
+        m/s: flange climb at t = 0.184 s (…)``."""
+        if "status" not in self.table:
+            return []
+        st = np.asarray(self.table["status"])
+        idx = np.nonzero((st != "failed") & (st != "success"))[0]
+        lines = []
+        for i in idx[:max_lines]:
+            where = ", ".join(
+                f"{k} = {float(self.table[k][i]):g}"
+                + (f" {self.units[k]}" if self.units.get(k, "-") != "-" else "")
+                for k in self.axes)
+            lines.append(f"{where}: {self.table['message'][i]}")
+        if idx.size > max_lines:
+            lines.append(f"... and {idx.size - max_lines} more (column status of sweep.csv)")
+        return lines
 
     def rows(self) -> list[dict]:
         names = list(self.table)
@@ -774,6 +832,8 @@ def execute_sweep(plan: SweepPlan, t_wall: float | None = None) -> SweepResult:
     table["success"] = merged["success"]
     table["message"] = merged["message"]
     table["steps"] = merged["steps"]
+    table["status"] = merged["status"]
+    table["t_limit_s"] = merged["t_limit_s"]
     histories = None
     if plan.spec.keep_histories:
         histories = {"t": plan.spec.ts.copy(), "ws1.y": merged["_ws1_y"]}

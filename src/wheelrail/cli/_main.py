@@ -1,17 +1,21 @@
 """The ``wheelrail`` command line: ``simulate``, ``stability``, ``paper``, ``conicity``,
 ``profiles``, ``fit``, ``turnout``, ``sweep``, ``sensitivity``, ``critical-speed``.
 
-Bad input (an unreadable or invalid vehicle file, a speed ≤ 0, an unknown state name) ends
-with one line ``wheelrail: error: …`` naming the field and exit status 2, with nothing
-written. A solve that fails prints why and exits with status 1, also writing nothing.
+Bad input (an unreadable or invalid vehicle file, a speed ≤ 0, an unknown state name, an
+implausible value: docs/input_checks.md) ends with one line ``wheelrail: error: …`` naming
+the field and exit status 2, with nothing written; a merely unusual value gives one line
+``wheelrail: warning: …``. A solve that fails prints why and exits with status 1, also writing
+nothing. Ctrl-C ends with ``wheelrail: interrupted`` and exit status 130.
 """
 
 from __future__ import annotations
 
 import sys
+import warnings
 
+from .._util.ranges import RangeWarning, range_checks
 from . import critical_speed, fit, profiles, run, sensitivity, sweep, turnout
-from ._common import InputError, Parser
+from ._common import InputError, Parser, add_range_flag, check_arguments
 
 __all__ = ["main"]
 
@@ -24,6 +28,7 @@ def build_parser() -> Parser:
         "bundled name: loco_2te116_worn, loco_2te116_new, wheelset_free, "
         "wheelset_elastic, bogie_rigid_3axle.",
     )
+    add_range_flag(p)
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=Parser)
 
     for group in (run, profiles, fit, turnout, sweep, sensitivity, critical_speed):
@@ -31,11 +36,25 @@ def build_parser() -> Parser:
     return p
 
 
+def _one_line_warning(message, category, filename, lineno, file=None, line=None):
+    """Warnings on stderr as one line ``wheelrail: warning: …``."""
+    text = " ".join(str(message).split())
+    print(f"wheelrail: warning: {text}", file=sys.stderr if file is None else file)
+
+
 def main(argv=None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
     try:
-        return args.func(args)
+        parser = build_parser()
+        args = parser.parse_args(argv)
+        with warnings.catch_warnings():
+            warnings.simplefilter("always", RangeWarning)  # every occurrence, every run
+            warnings.showwarning = _one_line_warning
+            with range_checks(not args.no_range_check):
+                check_arguments(args)
+                return args.func(args)
+    except KeyboardInterrupt:
+        print("wheelrail: interrupted", file=sys.stderr)
+        return 130
     except InputError as err:
         print(f"wheelrail: error: {err}", file=sys.stderr)
         return 2

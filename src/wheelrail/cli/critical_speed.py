@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from ._common import InputError, add_command, add_positive, add_vehicle, load_vehicle
+from ._common import (InputError, add_command, add_positive, add_vehicle, load_vehicle,
+                      output_path)
 
 __all__ = ["cmd_critical_speed", "register"]
 
@@ -22,7 +23,8 @@ def register(subparsers):
         "with the linear critical speed); --map also DIR/stability_map.png.",
     )
     add_vehicle(p)
-    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--out", required=True, type=output_path("--out", "folder"),
+                   help="output folder")
     add_positive(p, "--v-min", 10.0,
         "lowest speed, m/s (default 10)")
     add_positive(p, "--v-max", 50.0,

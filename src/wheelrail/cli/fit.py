@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 
-from ._common import InputError, add_command, add_config, count
+from ._common import InputError, add_command, add_config, count, output_path
 
 __all__ = ["cmd_fit", "register"]
 
@@ -72,8 +72,10 @@ def register(sub) -> None:
         default=None,
         help="optimiser (default: the config's, else lm = Levenberg-Marquardt)",
     )
-    ft.add_argument("--out", required=True, help="fitted vehicle file (.toml)")
-    ft.add_argument("--plot", help="figure of data against fit (.png/.pdf/.svg)")
+    ft.add_argument("--out", required=True, type=output_path("--out"),
+                    help="fitted vehicle file (.toml)")
+    ft.add_argument("--plot", type=output_path("--plot"),
+                    help="figure of data against fit (.png/.pdf/.svg)")
     ft.add_argument(
         "--max-steps",
         type=count("--max-steps", 1),

@@ -5,23 +5,34 @@ from __future__ import annotations
 
 import sys
 
-from ._common import InputError, add_command, add_positive
+from ._common import InputError, add_command, add_positive, nonnegative, output_path
 
 __all__ = ["AMPLITUDES_MM", "cmd_conicity", "cmd_profiles", "register"]
 
 
-def _pair_tables(args):
-    """Contact tables of a wheel/rail profile pair named on the command line."""
+def _load(name, kind: str, option: str):
+    """The ``kind`` profile named by ``option`` (WHEEL, --rail …): a wheel profile given as
+    the rail (or the other way round, by its file's type, ``# kind:`` line or built-in name)
+    is refused with one line."""
     from ..io.profile_files import load_profile
-    from ..profiles.profile import ProfileError, cant
-    from ..profiles.tables import contact_tables
+    from ..profiles.profile import ProfileError
 
     try:
-        wheel, rail = load_profile(args.wheel), load_profile(args.rail)
-    except ProfileError:
-        raise  # an InputError already (exit 2)
+        return load_profile(name, kind=kind)
+    except ProfileError as err:
+        raise InputError(f"{option}: {err}") from None
     except (FileNotFoundError, KeyError, ValueError) as err:
-        raise InputError(f"WHEEL/RAIL: {err}") from None
+        raise InputError(f"{option}: {err}") from None
+
+
+def _pair_tables(args):
+    """Contact tables of a wheel/rail profile pair named on the command line."""
+    from ..profiles.profile import cant
+    from ..profiles.tables import contact_tables
+
+    positional = args.command == "profiles"
+    wheel = _load(args.wheel, "wheel", "WHEEL" if positional else "--wheel")
+    rail = _load(args.rail, "rail", "RAIL" if positional else "--rail")
     if args.cant > 0 and not rail.canted:
         rail = cant(rail, args.cant)
     half = args.taping_half if args.taping_half else (0.75 if args.gauge < 1.5 else 0.79)
@@ -137,7 +148,7 @@ def _add_pair_options(p):
         "track gauge, m (default 1.435)")
     p.add_argument(
         "--cant",
-        type=float,
+        type=nonnegative("--cant"),
         default=0.025,
         help="rail inclination, e.g. 0.025 for 1:40 (default), 0.05 for 1:20",
     )
@@ -184,6 +195,6 @@ def register(sub) -> None:
     add_positive(pr, "--r0", 0.46,
         "nominal rolling radius, m")
     pr.add_argument(
-        "--plot", help="write a PNG: profiles, contact points, Δr(y), contact angle, conicity"
+        "--plot", type=output_path("--plot"), help="write a PNG: profiles, contact points, Δr(y), contact angle, conicity"
     )
     _add_pair_options(pr)

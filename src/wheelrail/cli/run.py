@@ -14,9 +14,12 @@ from ._common import (
     add_vehicle,
     count,
     load_vehicle,
+    output_path,
     parse_init,
     positive,
+    quantity_arg,
 )
+from ..io.fields import ANY
 
 __all__ = ["cmd_paper", "cmd_simulate", "cmd_stability", "register"]
 
@@ -83,7 +86,10 @@ def cmd_simulate(args) -> int:
     if not sol.success:
         print(f"wheelrail: solve failed: {sol.message}", file=sys.stderr)
         return 1
-    cols = solution_columns(sol)
+    from ..analysis.limit_states import run_limit_state
+
+    limit = run_limit_state(sol, model)  # derailment, flange climb, wheel lift: never success
+    cols = solution_columns(sol, limit_state=limit)
     if track is not None:  # distance of the vehicle's reference point, right after t
         t = cols.pop("t")
         cols = {"t": t, "s": s0 + args.speed * t, **cols}
@@ -94,6 +100,9 @@ def cmd_simulate(args) -> int:
 
         plotting.save(plotting.plot_run(sol), args.plot)
         msg += f" and {args.plot}"
+    if limit.reached:
+        print(f"status: {limit.message}")
+        msg += f"; status {limit.status} (CSV column limit_state)"
     print(msg)
     return 0
 
@@ -163,10 +172,11 @@ def register(sub) -> None:
         "--init",
         nargs="*",
         metavar="NAME=VALUE",
-        help="initial states in SI, e.g. ws1.y=0.005 bogie1.y=0.005 (names: see CSV header)",
+        help='initial states, SI or with a unit, e.g. ws1.y=0.005 "bogie1.y=5 mm" '
+        "(names: see CSV header)",
     )
-    s.add_argument("--out", required=True, help="output CSV path")
-    s.add_argument("--plot", help="also write an overview PNG")
+    s.add_argument("--out", required=True, type=output_path("--out"), help="output CSV path")
+    s.add_argument("--plot", type=output_path("--plot"), help="also write an overview PNG")
     s.add_argument(
         "--solver",
         default="auto",
@@ -190,7 +200,7 @@ def register(sub) -> None:
     )
     s.add_argument(
         "--s0",
-        type=float,
+        type=quantity_arg("--s0", ANY),
         default=None,
         help="distance s of the vehicle's reference point at t = 0, m (with --track; "
         "default: the track's start)",
@@ -220,7 +230,8 @@ def register(sub) -> None:
         "at 10, 20, 30 m/s; writes Figs. 4-8 as PNG and summary.json, "
         "prints period, wavelength and max yaw beside the paper's.",
     )
-    pp.add_argument("--out", required=True, help="output folder")
+    pp.add_argument("--out", required=True, type=output_path("--out", "folder"),
+                    help="output folder")
     pp.add_argument(
         "--vehicle", default="loco_2te116_worn", help="vehicle (default: loco_2te116_worn)"
     )

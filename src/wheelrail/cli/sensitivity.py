@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ._common import InputError, add_command, add_config
+from ._common import InputError, add_command, add_config, output_path
 
 __all__ = ["cmd_sensitivity", "register"]
 
@@ -23,7 +23,8 @@ def register(subparsers):
         "DIR/elasticities.png (top 20).",
     )
     add_config(s, "docs/sensitivity_format.md")
-    s.add_argument("--out", required=True, help="output folder")
+    s.add_argument("--out", required=True, type=output_path("--out", "folder"),
+                   help="output folder")
     s.add_argument(
         "--top",
         type=int,

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ._common import InputError, add_command, add_config
+from ._common import InputError, add_command, add_config, output_path
 
 __all__ = ["cmd_sweep", "register"]
 
@@ -23,7 +23,8 @@ def register(subparsers):
         "point), DIR/sweep.json (config, timings, steps, table) and DIR/sweep.png.",
     )
     add_config(sw, "docs/sweep_format.md")
-    sw.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    sw.add_argument("--out", required=True, metavar="DIR", type=output_path("--out", "folder"),
+                    help="output folder")
     sw.add_argument("--quiet", action="store_true", help="no progress bar")
     return sw
 
@@ -47,7 +48,12 @@ def cmd_sweep(args) -> int:
         f"steps mean {inf['steps']['mean']:.0f} / max {inf['steps']['max']}"
     )
     if res.n_failed:
-        first = next(m for m, ok in zip(res.table["message"], res.table["success"]) if not ok)
+        first = next(m for m, st in zip(res.table["message"], res.table["status"])
+                     if st == "failed")
         print(f"{res.n_failed} of {res.n_points} points failed (first: {first})")
+    if res.n_limit_states:
+        print(f"{res.n_limit_states} of {res.n_points} points reached a limit state:")
+        for line in res.limit_state_lines():
+            print(f"  {line}")
     print(f"wrote {out / 'sweep.csv'}, {out / 'sweep.json'}, {out / 'sweep.png'}")
     return 0

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ._common import InputError, add_command, add_speed, add_vehicle, load_vehicle
+from ._common import InputError, add_command, add_speed, add_vehicle, load_vehicle, output_path
 
 __all__ = ["cmd_turnout", "register"]
 
@@ -57,4 +57,5 @@ def register(sub) -> None:
     add_vehicle(tu)
     add_speed(tu)
     tu.add_argument("--track", help="track file with a [turnout] section (docs/track_format.md)")
-    tu.add_argument("--out", help="output folder for turnout_<V>ms.csv/.json/.png")
+    tu.add_argument("--out", type=output_path("--out", "folder"),
+                    help="output folder for turnout_<V>ms.csv/.json/.png")

@@ -7,9 +7,7 @@ contact-geometry interface).
 
 from .adjoint import ReplayConfig as ReplayConfig
 from .adjoint import chunk_length as chunk_length
-from .adjoint import replay_states as replay_states
 from .adjoint import solve_discrete_adjoint as solve_discrete_adjoint
-from .adjoint import step_times_constant as step_times_constant
 from .initial import LEADING_STATES as LEADING_STATES
 from .initial import lateral_kick as lateral_kick
 from .parameters import FIELDS as FIELDS
@@ -48,6 +46,7 @@ from .stability import oscillatory_growth as oscillatory_growth
 from .vehicle import Bodies as Bodies
 from .vehicle import Suspension as Suspension
 from .vehicle import Wheelsets as Wheelsets
+from .vehicle import strongly_typed as strongly_typed
 from .vehicle import Traction as Traction
 from .vehicle import VehicleModel as VehicleModel
 from .vehicle import RunArgs as RunArgs

@@ -7,25 +7,27 @@ the two copies, so a step end moves by 1 ULP; diffrax decides which step writes 
 with the exact compare ``ts[i] <= tnext``, and a save whose time sits on the step grid can lose
 its cotangent (that row of the Jacobian becomes exactly 0).
 
-What :func:`solve_discrete_adjoint` does instead: the primal is the caller's own solve (its
-values are returned unchanged). The backward pass
+What :func:`solve_discrete_adjoint` does instead: without differentiation the caller's own
+solve runs (its values unchanged). Under ``jax.grad`` the forward pass is the same solve with
+its steps recorded (``SaveAt(subs=...)``: every step's end time, N floats, and the state
+after every ``C``-th step); the backward pass
 
-1. takes the accepted step times ``t_0 < t_1 < … < t_n``: for ``ConstantStepSize`` from
-   diffrax's formula and the primal's step count; for other controllers from one recording
-   solve (``SaveAt(steps=True)``, n floats);
-2. assigns every save time to the step that contains it, once, with integer search
-   (``searchsorted``): nothing recomputed later can change the assignment;
-3. replays the steps with diffrax's own ``solver.step`` (so the discrete map is the one
-   diffrax integrates) in chunks of ``C`` steps, storing only chunk-boundary states, and
-   walks the chunks backwards, each one recomputed once inside ``jax.vjp`` (two-level
-   checkpointing); every save is evaluated with the solver's dense interpolation of its step,
-   as diffrax does.
+1. takes the primal's own step times ``t_0 < t_1 < … < t_n`` (nothing is recomputed that a
+   1-ULP difference could move) and assigns every save time to the step that contains it,
+   once, with integer search (``searchsorted``);
+2. walks the chunks of ``C`` steps backwards, each recomputed once inside ``jax.vjp`` from
+   its recorded start state with diffrax's own ``solver.step`` (so the discrete map is the
+   one diffrax integrates); every save is evaluated with the solver's dense interpolation of
+   its step, as diffrax does.
 
-The gradient is therefore that of the replayed discrete map with the step times frozen (the
-same map diffrax's adjoint differentiates: diffrax stops gradients through the step-size
-controller). Memory: the step times (n + 1 floats), ``⌈N/C⌉`` boundary states and one chunk's
-residuals; the chunk length is ``⌈N / max(checkpoints, √N)⌉`` for a bound ``N`` on the step
-count, so ``checkpoints`` trades memory for nothing but speed, never for correctness.
+The gradient is therefore that of diffrax's discrete map with the step times frozen (the same
+map diffrax's adjoint differentiates: diffrax stops gradients through the step-size
+controller). A chunk starts from a fresh solver state: an FSAL solver evaluates ``f(t, y)``,
+the value it carried, so the derivative is the same. Memory: N step times, ``⌈N/C⌉`` states
+and one chunk's residuals, with ``C = ⌈N / max(checkpoints, √N)⌉`` for a bound ``N`` on the
+step count: ``checkpoints`` trades memory for speed, never for correctness. Cost: the
+recording solve (one forward run; no replay, no re-solve for the step times) plus one
+recomputation and transposition of every step.
 """
 
 from __future__ import annotations
@@ -37,13 +39,11 @@ from typing import Any
 
 import diffrax
 import equinox as eqx
-import equinox.internal as eqxi
 import jax
 import jax.numpy as jnp
 from jax import lax
 
-__all__ = ["ReplayConfig", "chunk_length", "replay_states", "solve_discrete_adjoint",
-           "step_times_constant"]
+__all__ = ["ReplayConfig", "chunk_length", "solve_discrete_adjoint"]
 
 #: saves handled per vectorised block in the backward pass
 _SAVE_BLOCK = 8
@@ -51,9 +51,10 @@ _SAVE_BLOCK = 8
 
 @dataclass(frozen=True, eq=False)
 class ReplayConfig:
-    """What the backward pass needs to replay a solve: the term (``diffrax.ODETerm``), the
-    solver, the step-size controller, ``dt0``, ``max_steps``, the ``checkpoints`` count
-    (None: ``√N``) and ``n_bound``, a static bound on the accepted steps (None: ``max_steps``)."""
+    """The solve being differentiated: ``diffeqsolve(term, solver, t0=ts[0], t1=ts[-1], dt0,
+    y0, args, SaveAt(ts=ts), controller, max_steps)``; ``checkpoints`` (None: ``√N``) sets the
+    number of chunks of the backward pass and ``n_bound`` is a static bound on the accepted
+    steps (None: ``max_steps``)."""
 
     term: diffrax.AbstractTerm
     solver: diffrax.AbstractSolver
@@ -65,39 +66,17 @@ class ReplayConfig:
 
 
 def chunk_length(n_bound: int, checkpoints: int | None) -> int:
-    """Steps per checkpointed chunk: ``⌈N / max(checkpoints, ⌈√N⌉)⌉``, at least 1."""
+    """Steps per chunk: ``⌈N / max(checkpoints, ⌈√N⌉)⌉``, at least 1."""
     n_bound = max(int(n_bound), 1)
     k = max(int(checkpoints or 0), math.ceil(math.sqrt(n_bound)))
     return max(1, math.ceil(n_bound / k))
 
 
-def step_times_constant(t0, t1, dt0, n_bound: int, n=None):
-    """Step ends of ``diffrax.ConstantStepSize`` (diffrax 0.7.2, ``constant.py``): ``n`` steps
-    (default diffrax's ``ceil((t1 - t0)/nextafter(dt0))``; pass the primal's count where it
-    succeeded), ``t_1 = min(t0 + dt0, t1)``, ``t_k = t0 + (t1 - t0)·(k/n)``, ``t_n = t1``;
-    entries past ``n`` are ``t1``. Shape ``(n_bound + 1,)``."""
-    k = jnp.arange(n_bound + 1)
-    dtype = jnp.result_type(t0, t1, float)
-    if n is None:
-        n = jnp.ceil((t1 - t0) / eqxi.nextafter(jnp.asarray(dt0, dtype))).astype(jnp.int32)
-    kf = k.astype(dtype)
-    nf = jnp.maximum(n, 1).astype(dtype)
-    t = t0 + (t1 - t0) * (kf / nf)
-    t = jnp.where(k == 1, jnp.minimum(t0 + dt0, t1), t)
-    t = jnp.where(k >= n, t1, t)
-    return jnp.where(k == 0, t0, t)
-
-
-def _recorded_step_times(cfg: ReplayConfig, t0, t1, y0, args):
-    """Accepted step ends of one re-run of the solve (``SaveAt(steps=True)``, times only)."""
-    rec = diffrax.diffeqsolve(
-        cfg.term, cfg.solver, t0=t0, t1=t1, dt0=cfg.dt0, y0=y0, args=args,
-        saveat=diffrax.SaveAt(steps=True, fn=lambda t, y, a: t),
-        stepsize_controller=cfg.controller, max_steps=cfg.max_steps, throw=False)
-    n = rec.stats["num_accepted_steps"]
-    times = jnp.concatenate([jnp.reshape(t0, (1,)).astype(rec.ts.dtype), rec.ts])
-    k = jnp.arange(times.shape[0])
-    return jnp.where(k <= n, times, t1), n
+def _plan(cfg: ReplayConfig) -> tuple[int, int]:
+    """``(N, C)``: the step bound and the chunk length (the recording solve keeps the state
+    after every ``C``-th step)."""
+    nb = max(int(cfg.n_bound or cfg.max_steps), 1)
+    return nb, chunk_length(nb, cfg.checkpoints)
 
 
 def _replay_solver(cfg: ReplayConfig):
@@ -117,92 +96,67 @@ def _replay_solver(cfg: ReplayConfig):
     return solver
 
 
+def _record(cfg: ReplayConfig, y0, args, ts, nb: int, C: int):
+    """The solve with its steps recorded: ``(ys, result, n, step_ends, states)``, the step
+    end times (the primal's own, ``(N,)``, +inf past ``n``) and the states after every
+    ``C``-th step (``(N // C, …)``)."""
+    if C == 1:
+        subs = [diffrax.SubSaveAt(ts=ts), diffrax.SubSaveAt(steps=1)]
+    else:
+        subs = [diffrax.SubSaveAt(ts=ts), diffrax.SubSaveAt(steps=1, fn=lambda t, y, a: t),
+                diffrax.SubSaveAt(steps=C)]
+    sol = diffrax.diffeqsolve(
+        cfg.term, cfg.solver, t0=ts[0], t1=ts[-1], dt0=cfg.dt0, y0=y0, args=args,
+        saveat=diffrax.SaveAt(subs=subs), stepsize_controller=cfg.controller, max_steps=nb,
+        throw=False)
+    n = sol.stats["num_accepted_steps"]
+    return sol.ys[0], sol.result._value, n, sol.ts[1], sol.ys[-1]
+
+
 def _split(tree):
     return eqx.partition(tree, eqx.is_inexact_array)
 
 
-def _make_chunk(solver, term, times, n, C, dense_out: bool):
-    """``chunk(c, y, state_diff, state_rest, args) -> (y, state, dense)``: steps
-    ``cC … cC + C - 1``; steps past ``n`` (step times ``t1 → t1``) are computed and masked
-    out with ``where``, which on the CPU is cheaper than a ``lax.cond`` per step."""
-
-    def chunk(c, y, st_diff, st_rest, args):
-        st = eqx.combine(st_diff, st_rest)
-
-        def one(carry, j):
-            y, st = carry
-            k = c * C + j
-            ta, tb = times[k], times[k + 1]
-
-            y1, _, dense, st1, _ = solver.step(term, ta, tb, y, args, st, False)
-            ok = k < n
-
-            def keep(a, b):
-                return jnp.where(ok, a, b)
-
-            return (keep(y1, y), jax.tree.map(keep, st1, st)), (dense if dense_out else None)
-
-        (y, st), dense = lax.scan(one, (y, st), jnp.arange(C))
-        return y, st, dense
-
-    return chunk
-
-
-def replay_states(cfg: ReplayConfig, y0, args, times, n):
-    """Forward replay over the frozen step times ``times`` (diagnostics): the state after
-    every step, ``(len(times) - 1, …)``; steps past ``n`` repeat the last state."""
-    solver = _replay_solver(cfg)
-    nb = times.shape[0] - 1
-
-    def one(carry, k):
-        y, st = carry
-        y1, _, _, st1, _ = solver.step(cfg.term, times[k], times[k + 1], y, args, st, False)
-        ok = k < n
-
-        def keep(a, b):
-            return jnp.where(ok, a, b)
-
-        return (keep(y1, y), jax.tree.map(keep, st1, st)), keep(y1, y)
-
-    st0 = solver.init(cfg.term, times[0], times[1], y0, args)
-    return lax.scan(one, (y0, st0), jnp.arange(nb))[1]
-
-
-def _vjp(cfg: ReplayConfig, times, n, y0, args, ts, ct_ys, want_y0: bool, args_mask):
-    """VJP of ``ys(y0, args)`` of the replayed solve over ``times`` (n steps): returns
+def _vjp(cfg: ReplayConfig, plan, rec, y0, args, ts, ct_ys, want_y0: bool, args_mask):
+    """VJP of the recorded solve's ``ys(y0, args)`` with its step times frozen: returns
     ``(ct_y0, ct_args)`` (``ct_args`` with None where ``args_mask`` is False)."""
     solver = _replay_solver(cfg)
     term = cfg.term
-    nb = times.shape[0] - 1
-    C = chunk_length(nb, cfg.checkpoints)
-    n_slots = -(-nb // C)
+    nb, C = plan
+    step_ends, states, n = rec
+    t0 = ts[0]
+    t1 = ts[-1]
     n = jnp.minimum(n, nb)
+    k_all = jnp.arange(nb + 1)
+    times = jnp.concatenate([jnp.reshape(t0, (1,)).astype(step_ends.dtype), step_ends])
+    times = jnp.where(k_all <= n, times, t1)  # steps past n: t1 -> t1 (masked out)
     nc = (n + C - 1) // C
 
     a_diff, a_rest = eqx.partition(args, args_mask)
     a_zero = jax.tree.map(jnp.zeros_like, a_diff)
 
-    st0_full = solver.init(term, times[0], times[1], y0, args)
-    st0_diff = _split(st0_full)[0]
+    def chunk_map(c, y, a):
+        """Steps cC … cC + C - 1 from ``y`` with a fresh solver state (an FSAL solver
+        evaluates f(t, y), the value it carried): the end state and every step's dense
+        output. Steps past ``n`` are computed and masked out with ``where``, which on the
+        CPU is cheaper than a ``lax.cond`` per step."""
+        full = eqx.combine(a, a_rest)
+        st = solver.init(term, times[c * C], times[c * C + 1], y, full)
 
-    chunk_nd = _make_chunk(solver, term, times, n, C, dense_out=False)
-    chunk_d = _make_chunk(solver, term, times, n, C, dense_out=True)
+        def one(carry, k):
+            y, st = carry
+            y1, _, dense, st1, _ = solver.step(term, times[k], times[k + 1], y, full, st, False)
+            ok = k < n
 
-    # 1. forward replay: chunk-boundary states
-    Yb = jnp.zeros((n_slots,) + y0.shape, y0.dtype)
-    Sb = jax.tree.map(lambda a: jnp.zeros((n_slots,) + a.shape, a.dtype), st0_full)
+            def keep(a, b):
+                return jnp.where(ok, a, b)
 
-    def fwd_body(c, carry):
-        y, st, Yb, Sb = carry
-        Yb = Yb.at[c].set(y)
-        Sb = jax.tree.map(lambda B, a: B.at[c].set(a), Sb, st)
-        sd, sr = _split(st)
-        y, st, _ = chunk_nd(c, y, sd, sr, args)
-        return y, st, Yb, Sb
+            return (keep(y1, y), jax.tree.map(keep, st1, st)), dense
 
-    _, _, Yb, Sb = lax.fori_loop(0, nc, fwd_body, (y0, st0_full, Yb, Sb))
+        (y, _), dense = lax.scan(one, (y, st), c * C + jnp.arange(C))
+        return y, dense
 
-    # 2. saves: step index of every save time (first step whose end is >= the time)
+    # saves: step index of every save time (first step whose end is >= the time)
     ks = jnp.searchsorted(times[1:], ts, side="left")
     ks = jnp.clip(ks, 0, jnp.maximum(n - 1, 0))
     nsave = ts.shape[0]
@@ -233,35 +187,18 @@ def _vjp(cfg: ReplayConfig, times, n, y0, args, ts, ct_ys, want_y0: bool, args_m
         nblk = (hi - lo + _SAVE_BLOCK - 1) // _SAVE_BLOCK
         return lax.fori_loop(0, nblk, block, G0)
 
-    # 3. backward over the chunks, each recomputed once under jax.vjp
+    # backward over the chunks, last first; each recomputed once under jax.vjp from its
+    # recorded start state (the state after step cC)
     def bwd_body(r, carry):
-        ct_y, ct_sd, ct_a = carry
+        ct_y, ct_a = carry
         c = nc - 1 - r
-        y_c = Yb[c]
-        st_c = jax.tree.map(lambda B: B[c], Sb)
-        sd, sr = _split(st_c)
+        y_c = jnp.where(c == 0, y0, states[jnp.maximum(c - 1, 0)])
+        (_, dense), f_vjp = jax.vjp(lambda y, a: chunk_map(c, y, a), y_c, a_diff)
+        gy, ga = f_vjp((ct_y, save_cotangents(c, dense)))
+        return gy, jax.tree.map(jnp.add, ct_a, ga)
 
-        def f(y, sd, a):
-            y1, st1, dense = chunk_d(c, y, sd, sr, eqx.combine(a, a_rest))
-            return y1, _split(st1)[0], dense
-
-        (_, _, dense), f_vjp = jax.vjp(f, y_c, sd, a_diff)
-        G = save_cotangents(c, dense)
-        gy, gsd, ga = f_vjp((ct_y, ct_sd, G))
-        ct_a = jax.tree.map(jnp.add, ct_a, ga)
-        return gy, gsd, ct_a
-
-    ct_sd0 = jax.tree.map(jnp.zeros_like, st0_diff)
-    ct_y, ct_sd, ct_a = lax.fori_loop(0, nc, bwd_body, (jnp.zeros_like(y0), ct_sd0, a_zero))
-
-    # 4. the solver's initial state (FSAL) and saves at or before the first step (n == 0)
-    def init_diff(y, a):
-        return _split(solver.init(term, times[0], times[1], y, eqx.combine(a, a_rest)))[0]
-
-    _, init_vjp = jax.vjp(init_diff, y0, a_diff)
-    gy0, ga0 = init_vjp(ct_sd)
-    ct_y = ct_y + gy0
-    ct_a = jax.tree.map(jnp.add, ct_a, ga0)
+    ct_y, ct_a = lax.fori_loop(0, nc, bwd_body, (jnp.zeros_like(y0), a_zero))
+    # saves at or before the first step when no step was taken (n == 0)
     ct_y = ct_y + jnp.where(n == 0, jnp.sum(ct_ys, axis=0), 0.0)
     return (ct_y if want_y0 else None), ct_a
 
@@ -275,8 +212,9 @@ def _solve(inputs, primal, cfg, ts):
 @_solve.def_fwd
 def _solve_fwd(perturbed, inputs, primal, cfg, ts):
     y0, args = inputs
-    out = primal(y0, args, ts)
-    return out, (out[1], out[2])
+    nb, C = _plan(cfg)
+    ys, result, n, step_ends, states = _record(cfg, y0, args, ts, nb, C)
+    return (ys, result, n), (step_ends, states, n)
 
 
 @_solve.def_bwd
@@ -286,26 +224,15 @@ def _solve_bwd(residuals, grad_out, perturbed, inputs, primal, cfg, ts):
     ct_ys = grad_out[0]
     if ct_ys is None:
         return None, jax.tree.map(lambda _: None, args)
-    t0, t1 = ts[0], ts[-1]
-    nb = cfg.n_bound or cfg.max_steps
-    result, n_primal = residuals
-    if isinstance(cfg.controller, diffrax.ConstantStepSize):
-        n = jnp.minimum(n_primal, nb)  # steps the primal took (fewer if it failed)
-        formula = jnp.ceil((t1 - t0) / eqxi.nextafter(jnp.asarray(cfg.dt0, t1.dtype)))
-        # a successful primal took exactly its num_steps: use its count, not a recomputed one
-        n_grid = jnp.where(result == 0, n, formula.astype(n.dtype))
-        times = step_times_constant(t0, t1, cfg.dt0, nb, n_grid)
-    else:
-        times, n = _recorded_step_times(cfg, t0, t1, y0, args)
     args_mask = jax.tree.map(lambda p: bool(p), pert_args)
-    ct_y0, ct_args = _vjp(cfg, times, n, y0, args, ts, ct_ys, bool(pert_y0), args_mask)
-    return ct_y0, ct_args
+    return _vjp(cfg, _plan(cfg), residuals, y0, args, ts, ct_ys, bool(pert_y0), args_mask)
 
 
 def solve_discrete_adjoint(primal: Callable, cfg: ReplayConfig, y0, args, ts):
-    """``primal(y0, args, ts) -> (ys, result, num_accepted_steps)`` with its values
-    unchanged and a reverse-mode rule from the discrete adjoint of the replayed steps (module
-    docstring). ``ys`` are the states at the save times ``ts`` (increasing; ``ts[0]`` and
+    """``primal(y0, args, ts) -> (ys, result, num_accepted_steps)``, the solve described by
+    ``cfg``, with its values unchanged and a reverse-mode rule from the discrete adjoint of
+    its steps (module docstring; under ``jax.grad`` the values come from the recording solve
+    of ``cfg``, the same solve). ``ys`` are the states at the save times ``ts`` (increasing; ``ts[0]`` and
     ``ts[-1]`` are the ends of the solve); ``y0`` (array) and the array leaves of ``args`` are
     differentiable, ``ts`` is not (differentiating it raises). Forward mode is not defined
     here (use ``diffrax.ForwardMode`` for ``jax.jvp``/``jax.jacfwd``)."""

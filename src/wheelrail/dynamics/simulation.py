@@ -95,7 +95,12 @@ class Solution(eqx.Module):
     per-wheelset ``y, psi, vy, vpsi, omega`` (nt, nw); per-bogie ``bogie_y, bogie_psi``
     (nt, nb); ``carbody_y, carbody_psi`` (nt,) or empty; ``contact`` a
     :class:`~wheelrail.contact.wheelset.WheelContact` with per-wheel arrays (nt, nw, 2).
-    ``result`` diffrax result code (0 = success), ``num_steps`` accepted steps."""
+    ``result`` diffrax result code (0 = success), ``num_steps`` accepted steps.
+
+    ``success`` and ``message`` are the *solver's* outcome only: a run whose wheelset left the
+    rail also solves successfully. Its physical status (derailed, flange climb, wheel lift,
+    with the time) is :func:`wheelrail.analysis.limit_states.run_limit_state`, which
+    ``wheelrail simulate`` and the sweeps report."""
 
     t: jnp.ndarray
     state: jnp.ndarray

@@ -56,11 +56,21 @@ __all__ = [
     "PARENT_TRACK",
     "PARENT_NONE",
     "PARENT_CARBODY",
+    "strongly_typed",
 ]
 
 PARENT_TRACK = -1  # tied to the track frame moving at V
 PARENT_NONE = -2  # free (no suspension element)
 PARENT_CARBODY = -3  # a bogie hung from the carbody
+
+
+def strongly_typed(tree):
+    """``tree`` with every floating-point array leaf strongly typed. ``jnp.asarray(0.2)`` is
+    *weakly* typed, and a parameter set later (:func:`~wheelrail.dynamics.parameters.
+    set_parameter`) is not: jitted functions of the model would then compile again for every
+    parameter changed, as the signature differs. Values are unchanged."""
+    return jax.tree.map(
+        lambda x: jnp.asarray(x, dtype=x.dtype) if eqx.is_inexact_array(x) else x, tree)
 
 
 class Wheelsets(eqx.Module):

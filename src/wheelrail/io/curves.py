@@ -161,12 +161,15 @@ def _split_unit(col: str) -> tuple[str, str | None]:
 # --------------------------------------------------------------------------------------------
 
 
-def load_adhesion_curve(path) -> AdhesionCurve:
+def load_adhesion_curve(path, *, check_signs: bool = False) -> AdhesionCurve:
     """Read a quasi-static adhesion curve (see ``docs/curve_format.md``).
 
     Columns: ``direction`` (x/y), ``creepage`` or ``creepage_percent``, ``adhesion`` or
     ``force_kN``/``force_N`` (then ``# wheel_load: ...`` is required), optional ``weight``.
-    Raises :class:`CurveError` (one line) for anything that cannot be used.
+    Raises :class:`CurveError` (one line) for anything that cannot be used. ``check_signs``
+    (a curve to fit a creep law to, which is odd in the creepage): every point's adhesion has
+    the sign of its creepage (or one of them is 0), and each direction has a point of
+    non-zero creepage.
     """
     tab = read_csv_table(path, "adhesion curve", error=CurveError)
     hl = tab.header_line
@@ -261,12 +264,29 @@ def load_adhesion_curve(path) -> AdhesionCurve:
         if n == 0:
             continue
         rows = [line for (line, _), s in zip(tab.rows, sel) if s]
+        if check_signs:
+            _check_signs(tab, d, creepage[sel], adhesion[sel], rows, ccol, acol)
         if n < MIN_POINTS:
             tab.fail(f"direction {d} has only {n} point; at least {MIN_POINTS} are needed per "
                      "direction present", line=rows[0], column="direction")
         if not np.any(weight[sel] > 0):
             tab.fail(f"every weight of direction {d} is 0", column="weight")
     return AdhesionCurve(direction, creepage, adhesion, weight, dict(tab.meta), tab.name)
+
+
+def _check_signs(tab, d, creepage, adhesion, rows, ccol, acol) -> None:
+    """Adhesion with the sign of the creepage at every point of direction ``d`` (the creep
+    laws are odd: k(−ε) = −k(ε)), and some creepage that is not 0."""
+    if not np.any(creepage != 0):
+        tab.fail(f"direction {d}: every creepage is 0; the curve says nothing about the law",
+                 line=rows[0], column=ccol)
+    bad = np.nonzero(creepage * adhesion < 0)[0]
+    if bad.size:
+        k = int(bad[0])
+        tab.fail(f"direction {d}: adhesion {adhesion[k]:g} has the opposite sign of creepage "
+                 f"{creepage[k]:g} ({bad.size} of {creepage.size} points); the creep law is odd, "
+                 "k(-creepage) = -k(creepage): give the adhesion with the sign of the creepage",
+                 line=rows[k], column=acol)
 
 
 # --------------------------------------------------------------------------------------------

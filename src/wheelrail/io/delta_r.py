@@ -18,6 +18,7 @@ from collections.abc import Iterable, Sequence
 import numpy as np
 
 from .._util.errors import InputError
+from .._util.ranges import check_range
 from .fields import read_csv_table
 
 __all__ = ["ConicityInputError", "read_delta_r_csv", "format_csv", "MIN_ROWS"]
@@ -54,6 +55,10 @@ def read_delta_r_csv(path) -> tuple[np.ndarray, np.ndarray]:
             tab.fail(f"y_mm not increasing: {y[k]:g} after {y[k - 1]:g} on line {lines[k - 1]}",
                      line=lines[k], column="y_mm")
     tab.need_rows(MIN_ROWS, "the Δr table")
+    for col, vals, key in (("y_mm", y, "delta_r.y"), ("delta_r_mm", d, "delta_r.delta_r")):
+        k = int(np.argmax(np.abs(vals)))  # the largest magnitude decides
+        check_range(f"{tab.name}: line {lines[k]}, column '{col}'", vals[k] * 1e-3,
+                    key, error=ConicityInputError, hint="; is the column in mm?")
     return y * 1e-3, d * 1e-3
 
 

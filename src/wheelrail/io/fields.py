@@ -27,10 +27,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .._util.errors import InputError
+from .._util.ranges import check_range
 from .._util.units import UNITS, UnitError, normalise_unit, parse_quantity
 
 __all__ = ["POS", "NONNEG", "ANY", "one_line", "shown", "check_rule", "quantity", "choice",
-           "integer", "boolean", "text", "quantity_list", "check_keys", "table", "did_you_mean",
+           "integer", "boolean", "text", "quantity_list", "state_dimension", "STATE_DIMENSIONS", "check_keys", "table", "did_you_mean",
            "read_text", "plain_number", "NUMBER_RE",
            "KEY_RE", "CsvTable", "read_csv_table", "metadata_lines", "write_csv_table"]
 
@@ -81,19 +82,35 @@ def infer_dimension(raw) -> str:
 
 
 def quantity(raw, field: str, dimension: str | None, rule=ANY, *, error=InputError,
-             raw_in_message: bool = True) -> float:
+             raw_in_message: bool = True, plausible: str | None = None) -> float:
     """A quantity in SI from a bare number or ``"number unit"`` of ``dimension`` (None: the
-    dimension of the unit given), checked against ``rule``."""
+    dimension of the unit given), checked against ``rule`` and, with ``plausible`` (a key of
+    :data:`wheelrail._util.ranges.RANGES`), against its plausibility range
+    (:func:`~wheelrail._util.ranges.check_range`)."""
     dim = infer_dimension(raw) if dimension is None else dimension
     try:
         val = parse_quantity(raw, dim)
     except UnitError as err:
         raise error(f"{field}: {err}") from None
-    return check_rule(field, val, rule, raw if raw_in_message else None, error=error)
+    val = check_rule(field, val, rule, raw if raw_in_message else None, error=error)
+    if plausible is not None:
+        check_range(field, val, plausible, raw, error=error)
+    return val
+
+
+#: last component of a state name (``ws1.y``, ``bogie1.vpsi``) -> dimension
+STATE_DIMENSIONS = {"y": "length", "psi": "angle", "vy": "speed", "vpsi": "angular_speed",
+                    "omega": "angular_speed"}
+
+
+def state_dimension(name: str) -> str | None:
+    """The dimension of a state named like ``ws1.y`` (None: not a known state component)."""
+    return STATE_DIMENSIONS.get(name.rsplit(".", 1)[-1])
 
 
 def quantity_list(raw, field: str, dimension: str | None, rule=ANY, *, error=InputError,
-                  min_len: int = 0, raw_in_message: bool = True) -> list[float]:
+                  min_len: int = 0, raw_in_message: bool = True,
+                  plausible: str | None = None) -> list[float]:
     """A list of quantities (each read by :func:`quantity`, named ``field[i]``)."""
     if not isinstance(raw, list):
         raise error(f"{field}: must be a list (got {shown(raw)})")
@@ -101,7 +118,8 @@ def quantity_list(raw, field: str, dimension: str | None, rule=ANY, *, error=Inp
         raise error(f"{field}: needs at least {min_len} value{'s' * (min_len != 1)} "
                     f"(got {len(raw)})")
     return [quantity(v, f"{field}[{i}]", dimension, rule, error=error,
-                     raw_in_message=raw_in_message) for i, v in enumerate(raw)]
+                     raw_in_message=raw_in_message, plausible=plausible)
+            for i, v in enumerate(raw)]
 
 
 def choice(raw, field: str, choices, *, error=InputError) -> str:

@@ -142,7 +142,7 @@ def load_fit_config(path) -> dict:
 
     check_keys(table(doc, "quasi_static", error=error) or {}, "[quasi_static]", ("curves",),
                error=error)
-    curves = [load_adhesion_curve(p) for p in files("quasi_static", "curves")]
+    curves = [load_adhesion_curve(p, check_signs=True) for p in files("quasi_static", "curves")]
     histories = [load_time_history(p) for p in files("dynamic", "histories")]
     if not curves and not histories:
         raise error("no data: give [quasi_static] curves or [dynamic] histories")

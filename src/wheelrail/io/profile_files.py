@@ -18,16 +18,46 @@ from pathlib import Path
 
 import numpy as np
 
+from .._util.ranges import check_range
 from .._util.units import UNITS
 from ..profiles.profile import BUILTIN_PROFILES, Profile, ProfileError
 from .fields import plain_number, read_text
 
-__all__ = ["read_simpack", "read_csv_profile", "load_profile"]
+__all__ = ["read_simpack", "read_csv_profile", "load_profile", "shape_kind"]
 
 
 def _err(path, line, msg) -> ProfileError:
     msg = " ".join(str(msg).split())  # one line
     return ProfileError(f"{path}:{line}: {msg}")
+
+
+def shape_kind(y, z, depth: float = 5e-3) -> str | None:
+    """The kind a profile's shape shows: ``"rail"`` for a crown (the highest point inside,
+    both ends at least ``depth`` lower), ``"wheel"`` for a flange (the lowest point inside,
+    both ends at least ``depth`` higher), None when the shape says neither."""
+    z = np.asarray(z, dtype=float)
+    i, j = int(np.argmax(z)), int(np.argmin(z))
+    crown = 0 < i < z.size - 1 and z[i] - max(z[0], z[-1]) >= depth
+    flange = 0 < j < z.size - 1 and min(z[0], z[-1]) - z[j] >= depth
+    return "rail" if crown and not flange else "wheel" if flange and not crown else None
+
+
+def _check_points(path, line, y, z, unit: str, kind: str, declared: bool) -> None:
+    """Magnitudes against the declared unit (the width and height of a wheel or rail profile,
+    :data:`wheelrail._util.ranges.RANGES`), and, when the file does not say its kind, the kind
+    its shape shows against the one expected."""
+    hint = f"; are the coordinates in {unit}, as the file declares?"
+    where = f"{path}:{line}:"
+    check_range(f"{where} width of the profile (y span)", float(np.ptp(y)), "profile.width",
+                error=ProfileError, hint=hint)
+    check_range(f"{where} height of the profile (z span)", float(np.ptp(z)), "profile.height",
+                error=ProfileError, hint=hint)
+    if not declared:
+        seen = shape_kind(y, z)
+        if seen is not None and seen != kind:
+            what = "a crown and no flange" if seen == "rail" else "a flange"
+            raise _err(path, line, f"the points have the shape of a {seen} profile ({what}), "
+                       f"but a {kind} profile is expected (add '# kind: {seen}' if it is one)")
 
 
 
@@ -276,6 +306,8 @@ def read_simpack(path, kind: str | None = None, *, strict_order: bool = True,
     if want < 0:
         y, z, w = y[::-1], z[::-1], w[::-1]
 
+    unit = next(u for u, f in _LEN_UNITS.items() if f == f_len)
+    _check_points(path, _section_line(lines, "point"), y, z, unit, file_kind, True)
     comment = spl.get("comment", ("", 0))[0]
     if canted is None:
         canted = (file_kind == "rail" and bool(re.search(r"\bcanted\b", comment, re.IGNORECASE))
@@ -392,6 +424,7 @@ def read_csv_profile(path, units: str | None = None, kind: str | None = None, *,
     if sign < 0:
         y, z = y[::-1], z[::-1]
         w = None if w is None else w[::-1]
+    _check_points(path, hln, y, z, hu or units, kind, file_kind is not None)
     return Profile(y=y, z=z, kind=kind, name=name or meta.get("name", (path.stem, 0))[0],
                    source=f"CSV file {path}", weight=w)
 
@@ -425,5 +458,7 @@ def load_profile(path_or_name, kind: str | None = None, *, base_dir=None,
             raise ProfileError(f"{s}:0: no such file and no built-in profile of that name "
                                f"(built-in: {', '.join(BUILTIN_PROFILES)})")
     if kind is not None and prof.kind != kind:
-        raise ProfileError(f"{prof.name}:0: a {prof.kind} profile, but a {kind} profile is expected")
+        name = prof.name if isinstance(path_or_name, Profile) else path_or_name
+        raise ProfileError(f"{name}: built-in {prof.name} is a {prof.kind} profile, but a "
+                           f"{kind} profile is expected (wheel and rail swapped?)")
     return prof

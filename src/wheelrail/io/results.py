@@ -8,6 +8,7 @@ import csv
 import numpy as np
 
 from .._util.files import atomic_write
+from ..analysis.limit_states import limit_state_codes
 from ..contact.wheelset import CONTACT_FIELDS
 from ..dynamics.simulation import Solution
 
@@ -18,10 +19,13 @@ __all__ = ["CONTACT_COLUMNS", "solution_columns", "write_csv"]
 CONTACT_COLUMNS = CONTACT_FIELDS
 
 
-def solution_columns(sol: Solution) -> dict[str, np.ndarray]:
+def solution_columns(sol: Solution, limit_state=None) -> dict[str, np.ndarray]:
     """Named columns: ``t``, every state (``ws1.y`` …), every wheelset's ``y``/``psi`` (also
     for rigidly mounted ones), and per wheel ``ws{k}.w{j}.{N1,N2,Sx1,…}`` (paper's N_ijk is
-    ``ws{k}.w{j}.N{i}``). SI units: m, rad, rad/s, N, m/s."""
+    ``ws{k}.w{j}.N{i}``). SI units: m, rad, rad/s, N, m/s. With ``limit_state`` (a
+    :class:`~wheelrail.analysis.limit_states.LimitState` of the run) also the last column
+    ``limit_state``: per time, the most severe limit state reached so far (0 none, 1 wheel
+    lift, 2 flange climb, 3 derailed)."""
     cols = {"t": np.asarray(sol.t)}
     state = np.asarray(sol.state)
     for i, name in enumerate(sol.names):
@@ -36,6 +40,8 @@ def solution_columns(sol: Solution) -> dict[str, np.ndarray]:
         for k in range(arr.shape[1]):
             for j in range(2):
                 cols[f"ws{k + 1}.w{j + 1}.{field}"] = arr[:, k, j]
+    if limit_state is not None:
+        cols["limit_state"] = limit_state_codes(cols["t"], limit_state)
     return cols
 
 

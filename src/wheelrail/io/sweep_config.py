@@ -14,10 +14,11 @@ from pathlib import Path
 import numpy as np
 
 from .._util.errors import InputError
+from .._util.ranges import range_key
 from ..analysis.sweep import DEFAULT_KICK, DEFAULT_METRICS, DEFAULT_SAVE_HZ, METRICS, grid
 from ..dynamics.parameters import ParameterError, resolve
 from .vehicle_file import load_vehicle_ref
-from .fields import POS, boolean, check_keys, choice, integer, quantity, text
+from .fields import ANY, POS, boolean, check_keys, choice, integer, quantity, state_dimension, text
 from .toml import read_section
 
 __all__ = ["SweepConfigError", "SWEEP_KEYS", "SOLVERS", "load_sweep_config"]
@@ -34,16 +35,14 @@ SWEEP_KEYS = {
 }
 SOLVERS = ("tsit5", "dopri5", "kvaerno5", "kvaerno3", "auto")
 _AXIS_KEYS = ("from", "to", "n")
-_STATE_DIMENSIONS = {"y": "length", "psi": "angle", "vy": "speed"}
 _E = SweepConfigError
 
 
-def _state_dimension(name: str):
-    return _STATE_DIMENSIONS.get(name.rsplit(".", 1)[-1])
-
-
 def _axis(name: str, spec, where: str, dim) -> np.ndarray:
-    """The values of one ``[sweep.grid]`` axis: a list, one value, or ``{from, to, n}``."""
+    """The values of one ``[sweep.grid]`` axis: a list, one value, or ``{from, to, n}``, each
+    within the plausibility range of the parameter (:func:`~wheelrail._util.ranges.range_key`)."""
+    plausible = range_key(name)
+    rule = POS if name == "speed" else ANY
     if isinstance(spec, dict):
         check_keys(spec, where, _AXIS_KEYS, error=_E, hint=" (an axis range has from, to, n)")
         for key in _AXIS_KEYS:
@@ -53,15 +52,16 @@ def _axis(name: str, spec, where: str, dim) -> np.ndarray:
         if not isinstance(n, int) or isinstance(n, bool) or n < 1:
             raise _E(f"{where}: n must be an integer >= 1 (got {n!r}); an empty range has no "
                     "points")
-        lo = quantity(spec["from"], f"{where} from", dim, error=_E)
-        hi = quantity(spec["to"], f"{where} to", dim, error=_E)
+        lo = quantity(spec["from"], f"{where} from", dim, rule, error=_E, plausible=plausible)
+        hi = quantity(spec["to"], f"{where} to", dim, rule, error=_E, plausible=plausible)
         return np.linspace(lo, hi, n)
     if isinstance(spec, list):
         if not spec:
             raise _E(f"{where}: empty list (give at least one value)")
-        return np.asarray([quantity(v, f"{where}[{i}]", dim, error=_E) for i, v in enumerate(spec)])
+        return np.asarray([quantity(v, f"{where}[{i}]", dim, rule, error=_E, plausible=plausible)
+                           for i, v in enumerate(spec)])
     if isinstance(spec, (int, float, str)) and not isinstance(spec, bool):
-        return np.asarray([quantity(spec, where, dim, error=_E)])
+        return np.asarray([quantity(spec, where, dim, rule, error=_E, plausible=plausible)])
     raise _E(f"{where}: expected a list of values or {{ from, to, n }}")
 
 
@@ -140,7 +140,7 @@ def load_sweep_config(path) -> dict:
         if "speed" in axes:
             raise _E(f"{where} speed: given both as a key and as a grid axis")
         axes["speed"] = np.asarray([quantity(sw["speed"], f"{where} speed", "speed", POS,
-                                             error=_E)])
+                                             error=_E, plausible="speed")])
     if "speed" not in axes:
         raise _E(f"{where}.grid: no speed axis (add speed = [...] to [sweep.grid] or speed = "
                 f"\"30 m/s\" to [sweep])")
@@ -157,11 +157,13 @@ def load_sweep_config(path) -> dict:
         for k, v in raw_init.items():
             if k not in names:
                 raise _E(f"{where}.init {k}: unknown state (known: {', '.join(names)})")
-            init[k] = quantity(v, f"{where}.init {k}", _state_dimension(k), error=_E)
+            init[k] = quantity(v, f"{where}.init {k}", state_dimension(k), error=_E,
+                               plausible=range_key(k))
     else:
         from ..dynamics.initial import lateral_kick
 
-        kick = (quantity(sw["kick"], f"{where} kick", "length", error=_E) if "kick" in sw
+        kick = (quantity(sw["kick"], f"{where} kick", "length", error=_E,
+                         plausible="init.y") if "kick" in sw
                 else DEFAULT_KICK)
         init = lateral_kick(model, kick)
     n_points = len(points["speed"])

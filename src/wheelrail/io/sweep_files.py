@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from .._util.files import atomic_write, json_safe
+from ..analysis.limit_states import LIMIT_STATE_CRITERIA
 from ..analysis.sweep import METRICS, SweepResult
 
 __all__ = ["sweep_csv_text", "sweep_document", "sweep_json_text", "sweep_histories_bytes",
@@ -40,10 +41,13 @@ def sweep_csv_text(result: SweepResult) -> str:
 
 
 def sweep_document(result: SweepResult, extra: dict | None = None) -> dict:
-    """The JSON document: point counts, axes, metric definitions, ``info``, the ``extra``
-    entries at the top level, and the table as columns (non-finite numbers as None)."""
-    doc = {"n_points": result.n_points, "n_failed": result.n_failed, "axes": list(result.axes),
-           "metrics": {m: METRICS[m] for m in result.metrics}, "info": result.info}
+    """The JSON document: point counts (``n_failed`` solves, ``n_limit_states``), axes, metric
+    and limit-state definitions, ``info``, the ``extra`` entries at the top level, and the
+    table as columns (non-finite numbers as None)."""
+    doc = {"n_points": result.n_points, "n_failed": result.n_failed,
+           "n_limit_states": result.n_limit_states, "axes": list(result.axes),
+           "metrics": {m: METRICS[m] for m in result.metrics},
+           "limit_states": dict(LIMIT_STATE_CRITERIA), "info": result.info}
     if extra:
         doc.update(extra)
     doc["columns"] = result.columns()

@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from .._util.errors import InputError
+from .._util.ranges import check_range
 from ..track.layout import (
     GRAVITY,
     Track,
@@ -205,6 +206,8 @@ def _elements(doc: dict, s_rail: float, start: float | None):
                 raise TrackFileError(
                     f"{where} cant: {cant * 1e3:g} mm must be smaller than s_rail "
                     f"({s_rail * 1e3:g} mm)")
+            check_range(f"{where} cant", cant, "track.cant", raw.get("cant", 0.0),
+                        error=TrackFileError)
             direction = choice(raw["direction"], f"{where} direction", DIRECTIONS,
                                error=TrackFileError)
             radius = radius if direction == "left" else -radius

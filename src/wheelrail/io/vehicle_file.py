@@ -15,6 +15,7 @@ from pathlib import Path
 import jax.numpy as jnp
 
 from .._util.errors import InputError
+from .._util.ranges import RANGES, implausible
 from ..contact.creep import TkachenkoLaw
 from ..contact.flange import FlangeContact
 from ..contact.geometry import ConicalWheel
@@ -27,6 +28,7 @@ from ..dynamics.vehicle import (
     Traction,
     VehicleModel,
     Wheelsets,
+    strongly_typed,
 )
 from .bundled import BUNDLED, bundled_vehicle_path
 from .fields import (ANY, NONNEG, POS, boolean, check_keys, choice, quantity, quantity_list,
@@ -142,11 +144,13 @@ class VehicleFileError(InputError):
     """A vehicle file that cannot be used; the message is one line naming the field."""
 
 
-def _read(field: str, raw, spec):
+def _read(field: str, raw, spec, key: str | None = None):
     """One value of the file by its :data:`SCHEMA` entry (io.fields readers; a quantity's
-    message shows its SI value)."""
+    message shows its SI value); ``key`` (``section.key``) names its plausibility range in
+    :data:`wheelrail._util.ranges.RANGES`, if it has one."""
     dim, constraint, _ = spec
     err = VehicleFileError
+    plausible = key if key in RANGES else None
     if dim == "text":
         return choice(raw, field, constraint, error=err)
     if dim == "path":
@@ -154,8 +158,10 @@ def _read(field: str, raw, spec):
     if dim == "bool":
         return boolean(raw, field, error=err)
     if dim.endswith("[]"):
-        return quantity_list(raw, field, dim[:-2], constraint, error=err, raw_in_message=False)
-    return quantity(raw, field, dim, constraint, error=err, raw_in_message=False)
+        return quantity_list(raw, field, dim[:-2], constraint, error=err, raw_in_message=False,
+                             plausible=plausible)
+    return quantity(raw, field, dim, constraint, error=err, raw_in_message=False,
+                    plausible=plausible)
 
 
 def _section(doc: dict, section: str, needed: bool) -> dict | None:
@@ -168,7 +174,7 @@ def _section(doc: dict, section: str, needed: bool) -> dict | None:
     out = {}
     for key, spec in schema.items():
         if key in raw:
-            out[key] = _read(f"[{name}] {key}", raw[key], spec)
+            out[key] = _read(f"[{name}] {key}", raw[key], spec, f"{name}.{key}")
         elif spec[2] is not None:
             out[key] = _read(f"[{name}] {key}", spec[2], spec)
         else:
@@ -229,8 +235,8 @@ def _profile_geometry(geo: dict, base_dir):
         raise VehicleFileError(
             f"[geometry] flange_thinning: exceeds thinning_max ({geo['flange_thinning']:g} m)")
     try:
-        wheel = load_profile(geo["wheel"], base_dir=base_dir)
-        rail = load_profile(geo["rail"], base_dir=base_dir)
+        wheel = load_profile(geo["wheel"], kind="wheel", base_dir=base_dir)
+        rail = load_profile(geo["rail"], kind="rail", base_dir=base_dir)
     except ProfileError as err:
         raise VehicleFileError(f"[geometry] {err}") from None
     except (FileNotFoundError, KeyError, ValueError) as err:
@@ -253,6 +259,31 @@ def _profile_geometry(geo: dict, base_dir):
             taping_half=geo["half_contact_base"], wear_values=grid, wear=geo["flange_thinning"])
     except ValueError as err:
         raise VehicleFileError(f"[geometry] profiles: {err}") from None
+
+
+def _check_positions(layout: dict, r0: float) -> None:
+    """Two bogies or two wheelsets (of one bogie, or of a vehicle without bogies) at the same
+    position are refused; wheelsets of the whole vehicle closer than the wheel radius r0
+    (their wheels would overlap) are implausible (refused unless range checks are off)."""
+    for key, what in (("bogie_x", "bogie"), ("wheelset_x", "wheelset")):
+        xs = layout[key]
+        for i, xi in enumerate(xs):
+            for j in range(i):
+                if xs[j] == xi:
+                    raise VehicleFileError(
+                        f"[layout] {key}: {what}s {j + 1} and {i + 1} are both at x = {xi:g} m "
+                        f"(two {what}s cannot share a position)")
+    bogies = layout["bogie_x"] or [0.0]
+    ws = [(b + x, ib, iw) for ib, b in enumerate(bogies) for iw, x in enumerate(layout["wheelset_x"])]
+    for a in range(len(ws)):
+        for b in range(a):
+            gap = abs(ws[a][0] - ws[b][0])
+            if gap < r0:
+                key = "bogie_x" if ws[a][1] != ws[b][1] else "wheelset_x"
+                implausible(f"[layout] {key}: wheelsets {b + 1} and {a + 1} are {gap:g} m apart, "
+                            f"less than the wheel radius ({r0:g} m): their wheels would "
+                            "overlap", error=VehicleFileError)
+                return
 
 
 def vehicle_from_dict(doc: dict, base_dir=None) -> VehicleModel:
@@ -307,6 +338,7 @@ def vehicle_from_dict(doc: dict, base_dir=None) -> VehicleModel:
         flange_angle=jnp.asarray(geo["flange_angle"]),
         flange_dr=jnp.asarray(geo["flange_dr"]),
         flange_offset=jnp.asarray(geo["flange_offset"])))
+    _check_positions(layout, geo["r0"])
     # static tread normal load of the centred wheelset, N1 = Q / cos δ1 (eq. 18 without flange)
     tread_load = ws["axle_load"] / 2.0 / float(jnp.cos(geometry.tread(0.0)[1][0]))
 
@@ -322,7 +354,7 @@ def vehicle_from_dict(doc: dict, base_dir=None) -> VehicleModel:
     zero_susp = lambda n: Suspension(*(jnp.zeros(n) for _ in range(4)))  # noqa: E731
     bogie_parent = {"carbody": PARENT_CARBODY, "track": PARENT_TRACK, "free": PARENT_NONE}[
         layout["bogie_mount"]]
-    return VehicleModel(
+    return strongly_typed(VehicleModel(
         wheelsets=Wheelsets(
             mass=arr(ws["mass"], nw), yaw_inertia=arr(ws["yaw_inertia"], nw),
             spin_inertia=arr(ws["spin_inertia"], nw),
@@ -346,7 +378,7 @@ def vehicle_from_dict(doc: dict, base_dir=None) -> VehicleModel:
         bogie_parent=tuple(bogie_parent for _ in range(nb)),
         has_carbody=has_body,
         name=str(doc.get("name", "vehicle")),
-    )
+    ))
 
 
 def load_vehicle(path) -> VehicleModel:

@@ -16,6 +16,7 @@ import json
 import math
 from pathlib import Path
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -64,7 +65,9 @@ def run_fit_config(cfg, out, method=None, plot=None, progress=True, max_steps=No
     simulated = None
     if dyn is not None:  # the time histories with the fitted values (errors and figure)
         vals = {k: jnp.asarray(v) for k, v in res.values.items()}
-        simulated = idf.simulate_signals(idf.apply_parameters(model, vals), dyn)
+        # one compiled program (run eagerly, every post-processing op would compile alone)
+        simulated = jax.jit(lambda v: idf.simulate_signals(idf.apply_parameters(model, v), dyn))(
+            vals)
     report = {
         "method": method, "converged": res.converged, "message": res.message,
         "iterations": res.n_iter, "wall_s": res.wall_s, "loss": res.loss, "stages": stage_log,

@@ -65,6 +65,8 @@ def plot_sweep(result: SweepResult, metrics=None):
         title += f" (max over {', '.join(rest)})"
     if result.n_failed:
         title += f", {result.n_failed} failed"
+    if result.n_limit_states:
+        title += f", {result.n_limit_states} reached a limit state (derailment, climb, lift)"
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     return fig
