@@ -196,6 +196,12 @@ def test_max_flange_force_every_parameter_matches_central_differences(loco):
     e_ad = np.array([scale[i] * table.derivative(p.name) / f0 for i, p in enumerate(params)])
     n_checked, _ = _check_elasticities(e_ad, e_fd)
     assert n_checked >= 50
+    # issue 16: the default is the hard peak (no smoothing bias), checked against central
+    # differences of that peak for creep, conicity and flange clearance, to 1e-3
+    assert "hard max" in table.description
+    for name in ("creep.dy", "creep.cx", "geometry.conicity", "geometry.flange_clearance"):
+        i = [p.name for p in params].index(name)
+        assert e_ad[i] == pytest.approx(e_fd[i], rel=1e-3), (name, e_ad[i], e_fd[i])
     # the table is ranked by |elasticity|
     el = [abs(r["elasticity"]) for r in table.rows]
     assert el == sorted(el, reverse=True)

@@ -171,38 +171,56 @@ def _check_run_args(speed, t_end, settle, temperature):
 
 
 def max_flange_force(speed: float = 30.0, t_end: float = 2.0, *, init: dict | None = None,
-                     kick: float = 0.009, temperature: float = 500.0, settle: float = 0.0,
+                     kick: float = 0.009, temperature: float | None = None, settle: float = 0.0,
                      fixed_dt: float | None = 1e-3, n_save: int | None = None,
                      solver: str = "tsit5", rtol: float = 1e-6, atol: float = 1e-8,
                      max_steps: int | None = None) -> ScalarResult:
-    """Smooth maximum (log-sum-exp, temperature ``temperature`` N) of every flange normal force
-    N2 of a run at ``speed`` over ``t ≥ settle``. Start: ``init`` (named states) or the paper's
-    start (leading bogie and its wheelsets displaced by ``kick``). ``fixed_dt`` constant steps
+    """Peak of every flange normal force N2 of a run at ``speed`` over ``t ≥ settle``: the
+    hard maximum over the saved samples (its derivative is that of the sample at the argmax,
+    exact except at ties), or with ``temperature`` τ [N] the smooth maximum (log-sum-exp),
+    which is biased upwards (by at most τ·ln n) and whose derivatives are those of the biased
+    value; the description says which. Start: ``init`` (named states) or the paper's start
+    (leading bogie and its wheelsets displaced by ``kick``). ``fixed_dt`` constant steps
     (None: adaptive)."""
-    _check_run_args(speed, t_end, settle, temperature)
+    _check_run_args(speed, t_end, settle, 1.0 if temperature is None else temperature)
 
     def fn(model, adjoint="reverse"):
         ts, ys = _run(model, speed, t_end, init, kick, fixed_dt, n_save, solver, rtol, atol,
                       max_steps, adjoint)
         con = model.contact(model.assemble(), speed, ys)
-        mask = (ts >= settle)[:, None, None]
-        return smooth_max(con.N2, temperature, jnp.broadcast_to(mask, con.N2.shape))
+        mask = jnp.broadcast_to((ts >= settle)[:, None, None], con.N2.shape)
+        return _peak(con.N2, temperature, mask)
 
     return ScalarResult("max_flange_force", "N", fn,
-                        f"smooth max (log-sum-exp, tau = {temperature:g} N) of N2 over "
-                        f"{settle:g}-{t_end:g} s at {speed:g} m/s")
+                        f"{_peak_label(temperature, 'N')} of N2 over {settle:g}-{t_end:g} s "
+                        f"at {speed:g} m/s")
+
+
+def _peak(x, temperature, mask):
+    """Hard maximum of ``x`` where ``mask`` (``temperature`` None), else :func:`smooth_max`."""
+    if temperature is None:
+        return jnp.max(jnp.where(mask, x, -jnp.inf))
+    return smooth_max(x, temperature, mask)
+
+
+def _peak_label(temperature, unit):
+    if temperature is None:
+        return "peak (hard max of the saved samples)"
+    return (f"SMOOTHED peak (log-sum-exp, tau = {temperature:g} {unit}: above the hard peak by "
+            f"up to tau*ln(n); value and derivatives are the smoothed quantity's)")
 
 
 def yaw_amplitude(speed: float = 30.0, t_end: float = 2.0, *, settle: float | None = None,
-                  init: dict | None = None, kick: float = 0.009, temperature: float = 1e-5,
+                  init: dict | None = None, kick: float = 0.009, temperature: float | None = None,
                   wheelsets=None, fixed_dt: float | None = 1e-3, n_save: int | None = None,
                   solver: str = "tsit5", rtol: float = 1e-6, atol: float = 1e-8,
                   max_steps: int | None = None) -> ScalarResult:
-    """Smooth maximum of ``|ψ|`` of the wheelsets (all, or the 0-based ``wheelsets``) over the
-    settled part ``t ≥ settle`` (default: the second half of the run); log-sum-exp over ±ψ
-    with temperature ``temperature`` rad."""
+    """Peak of ``|ψ|`` of the wheelsets (all, or the 0-based ``wheelsets``) over the settled
+    part ``t ≥ settle`` (default: the second half of the run): the hard maximum, or with
+    ``temperature`` [rad] the smooth maximum (log-sum-exp over ±ψ; see
+    :func:`max_flange_force`)."""
     settle = 0.5 * t_end if settle is None else settle
-    _check_run_args(speed, t_end, settle, temperature)
+    _check_run_args(speed, t_end, settle, 1.0 if temperature is None else temperature)
 
     def fn(model, adjoint="reverse"):
         ts, ys = _run(model, speed, t_end, init, kick, fixed_dt, n_save, solver, rtol, atol,
@@ -212,10 +230,10 @@ def yaw_amplitude(speed: float = 30.0, t_end: float = 2.0, *, settle: float | No
             psi = psi[:, jnp.asarray(list(wheelsets))]
         mask = jnp.broadcast_to((ts >= settle)[:, None], psi.shape)
         both = jnp.concatenate([psi, -psi])
-        return smooth_max(both, temperature, jnp.concatenate([mask, mask]))
+        return _peak(both, temperature, jnp.concatenate([mask, mask]))
 
     return ScalarResult("yaw_amplitude", "rad", fn,
-                        f"smooth max (tau = {temperature:g} rad) of |psi| over "
+                        f"{_peak_label(temperature, 'rad')} of |psi| over "
                         f"{settle:g}-{t_end:g} s at {speed:g} m/s")
 
 
@@ -465,9 +483,11 @@ class SensitivityTable:
 
     def format(self, top: int | None = 20) -> str:
         lines = [(f"{self.result} = {self.value:.6g} {self.result_unit} ({self.mode} mode, "
-                  f"{len(self.rows)} parameters)"),
-                 (f"{'rank':>4s}  {'parameter':28s}{'value':>13s} {'unit':12s}"
-                  f"{'d/dp':>13s}{'elasticity':>12s}")]
+                  f"{len(self.rows)} parameters)")]
+        if self.description:
+            lines.append(f"  {self.description}")
+        lines.append(f"{'rank':>4s}  {'parameter':28s}{'value':>13s} {'unit':12s}"
+                     f"{'d/dp':>13s}{'elasticity':>12s}")
         for r in self.rows[: top or len(self.rows)]:
             lines.append(f"{r['rank']:4d}  {r['name']:28s}{r['value']:13.5g} {r['unit']:12s}"
                          f"{r['derivative']:13.5g}{r['elasticity']:12.4g}")

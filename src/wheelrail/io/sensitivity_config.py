@@ -15,7 +15,7 @@ r"""The sensitivity configuration file (``[sensitivity]``) and the files of a se
     kick = "9 mm"                    # optional start: leading bogie + wheelsets displaced
     init = { "ws1.y" = "5 mm" }      # or named initial states (instead of kick)
     fixed_dt = "1 ms"                # optional constant step (0: adaptive)
-    temperature = 500.0              # optional smooth-max temperature (result's unit)
+    # temperature = 500.0            # only to smooth the peak (biased; default: hard peak)
     method = "crossings"             # wavelength only: crossings | linear
     v_min = "1 m/s"                  # linear_critical_speed only: the search range
     v_max = "150 m/s"
