@@ -172,6 +172,19 @@ def test_set_get_round_trip_and_units_of_every_parameter(loco):
         ["N", "N s/m", "N m s/rad", "kg m2", "m/s"]
 
 
+def test_heartbeat_reports_while_a_call_blocks():
+    import time
+
+    from wheelrail._util.progress import heartbeat
+
+    lines = []
+    with heartbeat(lines.append, "computing x", every=0.05):
+        time.sleep(0.3)
+    assert len(lines) >= 3 and all(line.startswith("computing x ... ") for line in lines)
+    with heartbeat(None, "silent"):
+        pass
+
+
 def test_smooth_max_bounds():
     x = jnp.array([1.0, 5.0, 4.9, -3.0])
     sm = float(S.smooth_max(x, 0.1))
@@ -323,8 +336,10 @@ def test_cli_sensitivity_writes_table_json_and_figure(tmp_path, capsys):
                             'parameters = ["geometry.conicity", "primary.k_psi", "flange.f0"]\n')
     out = tmp_path / "out"
     assert cli.main(["sensitivity", cfg, "--out", str(out)]) == 0
-    text = capsys.readouterr().out
+    captured = capsys.readouterr()
+    text = captured.out
     assert "linear_critical_speed" in text and "geometry.conicity" in text
+    assert "compiling and computing" in captured.err and "computed in" in captured.err
     for name in ("sensitivity.csv", "sensitivity.json", "elasticities.png"):
         assert (out / name).exists()
     import json

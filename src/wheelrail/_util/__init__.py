@@ -7,6 +7,7 @@ from .errors import InputError as InputError
 from .errors import SolveError as SolveError
 from .files import atomic_write as atomic_write
 from .files import json_safe as json_safe
+from .progress import heartbeat as heartbeat
 from .ranges import RANGES as RANGES
 from .ranges import RangeWarning as RangeWarning
 from .ranges import check_range as check_range

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import sys
+
 from ._common import InputError, add_command, add_config, output_path
 
 __all__ = ["cmd_sensitivity", "register"]
@@ -31,6 +33,7 @@ def register(subparsers):
         default=None,
         help="rows printed and plotted (default: the config's top, else 20)",
     )
+    s.add_argument("--quiet", action="store_true", help="no progress lines (on stderr)")
     return s
 
 
@@ -46,7 +49,8 @@ def cmd_sensitivity(args) -> int:
     if args.top is not None:
         cfg["top"] = args.top
     try:
-        table, paths = run_sensitivity_config(cfg, args.out)
+        say = None if args.quiet else (lambda m: print(m, file=sys.stderr, flush=True))
+        table, paths = run_sensitivity_config(cfg, args.out, progress=say)
     except ValueError as err:  # e.g. no critical speed in the range
         raise InputError(str(err).splitlines()[0]) from None
     print(table.format(cfg["top"]))

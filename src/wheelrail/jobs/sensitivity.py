@@ -13,6 +13,7 @@ from pathlib import Path
 
 from .._util.errors import SolveError
 from .._util.files import atomic_write, json_safe
+from .._util.progress import heartbeat
 from ..analysis.sensitivity import SensitivityTable, sensitivities
 from ..io.sensitivity_config import sensitivity_csv_text
 from ..plotting.figures import render
@@ -21,12 +22,20 @@ from ..plotting.sensitivity import plot_elasticities
 __all__ = ["run_sensitivity_config"]
 
 
-def run_sensitivity_config(cfg: dict, out_dir) -> tuple[SensitivityTable, dict]:
+def run_sensitivity_config(cfg: dict, out_dir, progress=None) -> tuple[SensitivityTable, dict]:
     """Compute the table of a loaded configuration and write ``sensitivity.csv``,
     ``sensitivity.json`` and ``elasticities.png`` into ``out_dir`` (nothing half-written; a
     result that is not finite raises :class:`~wheelrail.SolveError` and writes nothing).
+    ``progress``: optional callable(str) for status lines (every 5 s while computing).
     Returns the table and the paths written."""
-    table = sensitivities(cfg["model"], cfg["result"], cfg["names"], cfg["mode"])
+    say = progress or (lambda s: None)
+    res = cfg["result"]
+    name = getattr(res, "name", str(res))
+    say(f"sensitivity of {name} ({cfg['vehicle']}, mode {cfg['mode']}): compiling and "
+        "computing")
+    with heartbeat(progress, f"computing {name}"):
+        table = sensitivities(cfg["model"], res, cfg["names"], cfg["mode"])
+    say(f"computed in {table.wall_s:.1f} s ({table.mode} mode); drawing and writing")
     if not math.isfinite(table.value):
         raise SolveError(f"{table.result}: the result is not finite (a failed solve, or no "
                          "hunting cycle to measure); nothing written")
