@@ -183,7 +183,8 @@ def solve(
     a ``diffrax.AbstractStepSizeController`` replacing the PID controller at ``rtol``/``atol``.
 
     ``adjoint="reverse"``: the values are diffrax's (``RecursiveCheckpointAdjoint(checkpoints)``
-    as before, unchanged to the bit); ``jax.grad`` uses the discrete adjoint of
+    as before, unchanged to the bit; under ``jax.grad`` the same solve with its steps recorded,
+    equal to the bit in the tests); ``jax.grad`` uses the discrete adjoint of
     :func:`wheelrail.dynamics.adjoint.solve_discrete_adjoint`: the derivative of the discrete
     map with the accepted step times frozen (for constant steps: the map itself), exact to
     round-off for any run length, save grid and ``checkpoints`` (which only sets the chunk
