@@ -215,6 +215,19 @@ def test_max_flange_force_every_parameter_matches_central_differences(loco):
     for name in ("creep.dy", "creep.cx", "geometry.conicity", "geometry.flange_clearance"):
         i = [p.name for p in params].index(name)
         assert e_ad[i] == pytest.approx(e_fd[i], rel=1e-3), (name, e_ad[i], e_fd[i])
+    # grouped parameters: the elasticity of scaling every element together, against central
+    # differences of that scaling (issue 16: total axle load, wheelbase ...)
+    groups = {g["name"]: g for g in table.groups}
+    fj = jax.jit(f)
+    for key in ("wheelset.axle_load", "layout.wheelset_x"):
+        sel = np.array([p.name.split("[")[0] == key for p in params])
+        h = 1e-5
+        fp = float(fj(jnp.asarray(np.where(sel, p0 * (1 + h), p0))))
+        fm = float(fj(jnp.asarray(np.where(sel, p0 * (1 - h), p0))))
+        e_group = (fp - fm) / (2 * h) / f0
+        assert groups[key]["n"] == 6
+        assert groups[key]["elasticity"] == pytest.approx(e_group, rel=1e-3), (key, e_group)
+    assert "groups (every element scaled together)" in table.format()
     # the table is ranked by |elasticity|
     el = [abs(r["elasticity"]) for r in table.rows]
     assert el == sorted(el, reverse=True)

@@ -450,6 +450,27 @@ RESULTS = {
 # Sensitivities
 # ---------------------------------------------------------------------------------------------
 
+#: readable names of the grouped per-element fields (:attr:`SensitivityTable.groups`)
+GROUP_LABELS = {
+    "wheelset.axle_load": "total axle load (every wheelset)",
+    "wheelset.mass": "wheelset mass (every wheelset)",
+    "wheelset.yaw_inertia": "wheelset yaw inertia (every wheelset)",
+    "wheelset.spin_inertia": "wheelset spin inertia (every wheelset)",
+    "layout.wheelset_x": "wheelbase (every wheelset position, scaled)",
+    "layout.bogie_x": "bogie spacing (every bogie position, scaled)",
+    "primary.k_y": "primary lateral stiffness (every wheelset)",
+    "primary.c_y": "primary lateral damping (every wheelset)",
+    "primary.k_psi": "primary yaw stiffness (every wheelset)",
+    "primary.c_psi": "primary yaw damping (every wheelset)",
+    "secondary.k_y": "secondary lateral stiffness (every bogie)",
+    "secondary.c_y": "secondary lateral damping (every bogie)",
+    "secondary.k_psi": "secondary yaw stiffness (every bogie)",
+    "secondary.c_psi": "secondary yaw damping (every bogie)",
+    "bogie.mass": "bogie frame mass (every bogie)",
+    "bogie.yaw_inertia": "bogie frame yaw inertia (every bogie)",
+}
+
+
 @dataclass
 class SensitivityTable:
     """Result of :func:`sensitivities`: rows ranked by ``|elasticity|``.
@@ -476,16 +497,38 @@ class SensitivityTable:
     def elasticity(self, name) -> float:
         return next(r["elasticity"] for r in self.rows if r["name"] == name)
 
+    @property
+    def groups(self) -> list:
+        """Grouped engineering parameters, ranked by ``|elasticity|``: every per-element field
+        with two or more elements in the table (``wheelset.axle_load[0…5]``,
+        ``primary.k_y[…]``, ``layout.wheelset_x[…]`` …) as one group whose elasticity is that of
+        scaling all its elements by the same factor, ``Σ e_i`` (exact to first order). Dicts
+        with ``name`` (the vehicle-file key), ``label``, ``n`` and ``elasticity``."""
+        members: dict[str, list] = {}
+        for r in self.rows:
+            if "[" in r["name"]:
+                members.setdefault(r["name"].split("[", 1)[0], []).append(r["elasticity"])
+        out = [{"name": k, "label": GROUP_LABELS.get(k, f"{k} (every element)"), "n": len(v),
+                "elasticity": float(np.sum(v))} for k, v in members.items() if len(v) >= 2]
+        return sorted(out, key=lambda g: -abs(g["elasticity"]) if math.isfinite(g["elasticity"])
+                      else 0.0)
+
     def as_dict(self) -> dict:
         return {"result": self.result, "unit": self.result_unit, "value": self.value,
                 "mode": self.mode, "wall_s": self.wall_s, "description": self.description,
-                "parameters": self.rows}
+                "groups": self.groups, "parameters": self.rows}
 
     def format(self, top: int | None = 20) -> str:
         lines = [(f"{self.result} = {self.value:.6g} {self.result_unit} ({self.mode} mode, "
                   f"{len(self.rows)} parameters)")]
         if self.description:
             lines.append(f"  {self.description}")
+        groups = self.groups
+        if groups:
+            lines.append("groups (every element scaled together):")
+            for g in groups[: top or len(groups)]:
+                lines.append(f"      {g['label']:54s}{g['elasticity']:12.4g}")
+            lines.append("each parameter:")
         lines.append(f"{'rank':>4s}  {'parameter':28s}{'value':>13s} {'unit':12s}"
                      f"{'d/dp':>13s}{'elasticity':>12s}")
         for r in self.rows[: top or len(self.rows)]:
