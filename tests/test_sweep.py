@@ -545,3 +545,24 @@ def test_dask_10k_points_on_local_cluster(ws):
     local = sw.run_sweep(ws, subset, T_END, chunk_size=chunk, progress=False)
     assert_tables_close(res.table, local.table, rows_a=rows)
     assert wall < 240, wall
+
+
+def test_sweep_figure_in_engineering_units(ws):
+    """The figure draws km/h, mm and kN (the table stays SI); a metric with no finite value
+    gets a panel that says so instead of a fake axis (issue 16)."""
+    from wheelrail.plotting.sweep import plot_sweep
+
+    res = sw.run_sweep(ws, sw.grid(speed=[20.0, 30.0]), T_END, progress=False,
+                       metrics=("max_abs_y1", "max_N2", "period"))
+    period_nan = bool(np.all(np.isnan(res.table["period"])))
+    fig = plot_sweep(res)
+    axes = {ax.get_title(): ax for ax in fig.axes if ax.get_visible()}
+    y1 = next(ax for ax in axes.values() if ax.get_ylabel() == "max_abs_y1, mm")
+    assert y1.get_xlabel() == "speed, km/h"
+    np.testing.assert_allclose(y1.get_lines()[0].get_xdata(), [72.0, 108.0])
+    np.testing.assert_allclose(y1.get_lines()[0].get_ydata(),
+                               1e3 * np.asarray(res.table["max_abs_y1"]))
+    assert any(ax.get_ylabel() == "max_N2, kN" for ax in axes.values())
+    if period_nan:  # 0.5 s of a decaying run: no period to measure
+        texts = [t.get_text() for ax in fig.axes for t in ax.texts]
+        assert any("period: no finite value" in t for t in texts)

@@ -1,4 +1,5 @@
-"""The figure of a sweep (``sweep.png``): each metric against the first grid axis, in SI units."""
+"""The figure of a sweep (``sweep.png``): each metric against the first grid axis, drawn in
+engineering units (mm, kN, km/h, mrad; the CSV and JSON stay in SI)."""
 
 from __future__ import annotations
 
@@ -9,17 +10,31 @@ import numpy as np
 
 from ..analysis.sweep import METRICS, SweepResult
 
-__all__ = ["plot_sweep", "axis_label"]
+__all__ = ["plot_sweep", "axis_label", "DISPLAY_UNITS"]
+
+#: SI unit -> (unit drawn, factor from SI) for the figure
+DISPLAY_UNITS = {"m": ("mm", 1e3), "N": ("kN", 1e-3), "m/s": ("km/h", 3.6),
+                 "rad": ("mrad", 1e3)}
+
+
+def _si_unit(result: SweepResult, name: str) -> str:
+    if name in METRICS:
+        found = re.search(r"\[([^\]]+)\]", METRICS[name])
+        return found.group(1) if found else ""
+    return result.units.get(name, "")
+
+
+def _display(result: SweepResult, name: str) -> tuple[str, float]:
+    """(unit drawn, factor from SI) of a column: engineering units where they apply."""
+    unit = _si_unit(result, name)
+    return DISPLAY_UNITS.get(unit, (unit, 1.0))
 
 
 def axis_label(result: SweepResult, name: str) -> str:
-    """Axis label with the SI unit of a metric or a parameter column: ``speed, m/s``,
-    ``max_N2, N``; dimensionless ones have none."""
-    if name in METRICS:
-        found = re.search(r"\[([^\]]+)\]", METRICS[name])
-        unit = found.group(1) if found else ""
-    else:
-        unit = result.units.get(name, "")
+    """Axis label with the unit the figure draws a metric or parameter column in
+    (:data:`DISPLAY_UNITS`): ``speed, km/h``, ``max_N2, kN``, ``max_abs_y1, mm``;
+    dimensionless ones have none."""
+    unit = _display(result, name)[0]
     return f"{name}, {unit}" if unit and unit != "-" else name
 
 
@@ -40,9 +55,19 @@ def plot_sweep(result: SweepResult, metrics=None):
     nrows = math.ceil(len(metrics) / ncols)
     fig, axs = plt.subplots(nrows, ncols, figsize=(6.0 * ncols, 3.4 * nrows), squeeze=False)
     x_all = np.asarray(tab[x_name], dtype=float)
+    x_factor = _display(result, x_name)[1]
+    g_unit, g_factor = _display(result, g_name) if g_name is not None else ("", 1.0)
     groups = [None] if g_name is None else list(np.unique(np.asarray(tab[g_name], dtype=float)))
     for ax, m in zip(axs.ravel(), metrics):
         val = np.asarray(tab[m], dtype=float)
+        if not np.any(np.isfinite(val)):  # no fake axis for a panel with nothing to draw
+            ax.set_title(METRICS[m].split(" [")[0], fontsize=8)
+            ax.text(0.5, 0.5, f"{m}: no finite value\n(failed runs, or nothing to measure)",
+                    ha="center", va="center", transform=ax.transAxes, fontsize=8)
+            ax.set_xticks([])
+            ax.set_yticks([])
+            continue
+        val = val * _display(result, m)[1]
         for g in groups[:12]:
             sel = np.ones(x_all.size, bool) if g is None else np.asarray(tab[g_name]) == g
             xs = np.unique(x_all[sel])
@@ -50,8 +75,10 @@ def plot_sweep(result: SweepResult, metrics=None):
             for x in xs:
                 v = val[sel & (x_all == x)]
                 ys.append(np.nan if np.all(np.isnan(v)) else np.nanmax(v))
-            label = None if g is None else f"{g_name} = {g:g}"
-            ax.plot(xs, ys, marker="o", ms=3, label=label)
+            label = None if g is None else (
+                f"{g_name} = {g * g_factor:g}" + (f" {g_unit}" if g_unit and g_unit != "-" else ""))
+            ax.plot(xs * x_factor, ys, marker="o", ms=3, label=label)
+        ax.ticklabel_format(axis="both", useOffset=False)  # no "1e-6 + 3.8e1" offsets
         ax.set_xlabel(axis_label(result, x_name))
         ax.set_ylabel(axis_label(result, m))
         ax.set_title(METRICS[m].split(" [")[0], fontsize=8)
