@@ -113,10 +113,6 @@ def _record(cfg: ReplayConfig, y0, args, ts, nb: int, C: int):
     return sol.ys[0], sol.result._value, n, sol.ts[1], sol.ys[-1]
 
 
-def _split(tree):
-    return eqx.partition(tree, eqx.is_inexact_array)
-
-
 def _vjp(cfg: ReplayConfig, plan, rec, y0, args, ts, ct_ys, want_y0: bool, args_mask):
     """VJP of the recorded solve's ``ys(y0, args)`` with its step times frozen: returns
     ``(ct_y0, ct_args)`` (``ct_args`` with None where ``args_mask`` is False)."""
