@@ -197,7 +197,8 @@ def test_dynamic_loss_gradient_matches_finite_differences(twin_short):
 
 def test_fit_of_three_speeds_traces_once(twin_short, monkeypatch):
     """LM over a three-speed dynamic problem: the solves are vmapped (one trace for all
-    speeds) and more iterations add no traces (compiled once)."""
+    speeds); a second fit with the same residual function and free set, from another start
+    and for more iterations, traces nothing: its initialisation and step are compiled."""
     model, data = twin_short
     calls = []
     orig = idf.simulate_signals
@@ -210,11 +211,15 @@ def test_fit_of_three_speeds_traces_once(twin_short, monkeypatch):
     start = idf.model_parameters(model)
     space = idf.default_space(start, True, free=["cx", "f0"])
     fn = lambda v: idf.dynamic_residuals(v, model, data)  # noqa: E731
-    idf.fit(fn, space, start, method="lm", max_steps=2, progress=False)
+    r2 = idf.fit(fn, space, start, method="lm", max_steps=2, progress=False)
     n2 = len(calls)
-    idf.fit(fn, space, start, method="lm", max_steps=6, progress=False)
-    assert len(calls) - n2 == n2  # a second fit re-traces as often as the first, however long
+    assert n2 >= 2  # the initialisation and the step
+    start6 = {**start, "cy": start["cy"] * 1.01}  # other fixed values: arrays, no recompile
+    space6 = idf.default_space(start6, True, free=["cx", "f0"])
+    r6 = idf.fit(fn, space6, start6, method="lm", max_steps=6, progress=False)
+    assert len(calls) == n2, calls
     assert all(shape == (3,) for shape in calls)
+    assert r6.n_iter > r2.n_iter and np.isfinite(r6.loss)
 
 
 def test_failed_solve_is_masked_not_nan(twin_short):
@@ -223,12 +228,17 @@ def test_failed_solve_is_masked_not_nan(twin_short):
     model, data = twin_short
     starved = dataclasses.replace(data, max_steps=50)  # cannot reach t = 1 s with dt = 1 ms
     vals = {k: jnp.asarray(v) for k, v in idf.model_parameters(model).items()}
-    # jitted: one compile each (run eagerly, every post-processing op compiles alone)
-    r, ok = jax.jit(lambda v: idf.dynamic_residuals(v, model, starved, with_ok=True))(vals)
+    rev = starved.with_adjoint("reverse")
+
+    def loss(c):
+        r, ok = idf.dynamic_residuals({**vals, "cx": c}, model, rev, with_ok=True)
+        return 0.5 * jnp.sum(r ** 2), (r, ok)
+
+    # residuals, mask and gradient from one compiled program (run eagerly, every
+    # post-processing op would compile alone)
+    (_, (r, ok)), g = jax.jit(jax.value_and_grad(loss, has_aux=True))(vals["cx"])
     assert not bool(np.any(np.asarray(ok)))
     assert np.all(np.asarray(r) == 0.0)
-    g = jax.jit(jax.grad(lambda c: 0.5 * jnp.sum(idf.dynamic_residuals(
-        {**vals, "cx": c}, model, starved.with_adjoint("reverse")) ** 2)))(vals["cx"])
     assert np.isfinite(float(g))
 
 

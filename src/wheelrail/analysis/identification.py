@@ -482,8 +482,8 @@ def fit(
     res_z = lambda z: residual_fn(space.to_physical(z))  # noqa: E731
     t0 = time.perf_counter()
     if method == "lm":
-        out = _fit_lm(res_z, z0, space.free, max_steps, rtol, atol, min(patience, 20), progress,
-                      stall_rtol)
+        out = _fit_lm(residual_fn, space, z0, space.free, max_steps, rtol, atol,
+                      min(patience, 20), progress, stall_rtol)
     elif method in ("adam", "lbfgs"):
         out = _fit_optax(res_z, z0, space.free, method, max_steps, rtol, learning_rate,
                          patience, progress, grad)
@@ -504,22 +504,50 @@ def _log_entry(it, loss, z, names):
     return d
 
 
-def _fit_lm(res_z, z0, names, max_steps, rtol, atol, patience, progress, stall_rtol):
+class _ZResidual(eqx.Module):
+    """``fn(z, args) = (residual_fn(physical(z)), None)``, the optimistix form. The residual
+    function and the free names are static, the fixed values are arrays: a second fit with
+    the same residual function and free set reuses the compiled step (:func:`_lm_step`)."""
+
+    residual_fn: Callable = eqx.field(static=True)
+    free: tuple = eqx.field(static=True)
+    fixed: dict
+
+    def __call__(self, z, args=None):
+        out = dict(self.fixed)
+        for i, n in enumerate(self.free):
+            out[n] = _from_z(n, z[i])
+        return self.residual_fn(out), None
+
+
+@eqx.filter_jit
+def _lm_init(solver, fn, z0, opts, tags):
+    # jitted so that the closures optimistix keeps in its state (its Jacobian operator) are
+    # the cached ones of the first trace: a later fit then hits _lm_step's compilation cache
+    f_struct, aux_struct = jax.eval_shape(fn, z0, None)
+    return solver.init(fn, z0, None, opts, f_struct, aux_struct, tags)
+
+
+@eqx.filter_jit
+def _lm_step(solver, fn, z, state, opts, tags):
+    z, state, _ = solver.step(fn, z, None, opts, state, tags)
+    done, result = solver.terminate(fn, z, None, opts, state, tags)
+    loss = 0.5 * jnp.sum(state.f_info.residual ** 2)
+    return z, state, done, result, loss
+
+
+def _fit_lm(residual_fn, space, z0, names, max_steps, rtol, atol, patience, progress,
+            stall_rtol):
     import optimistix as optx
 
     solver = optx.LevenbergMarquardt(rtol=rtol, atol=atol)
-    fn = lambda z, args: (res_z(z), None)  # noqa: E731
-    f_struct, aux_struct = jax.eval_shape(fn, z0, None)
+    fn = _ZResidual(residual_fn, tuple(space.free),
+                    {k: jnp.asarray(v, dtype=float) for k, v in space.fixed.items()})
+    res_z = lambda z: fn(z)[0]  # noqa: E731
     opts = {"jac": "fwd"}
     tags = frozenset()
-    state = solver.init(fn, z0, None, opts, f_struct, aux_struct, tags)
-
-    @eqx.filter_jit
-    def step(z, state):
-        z, state, _ = solver.step(fn, z, None, opts, state, tags)
-        done, result = solver.terminate(fn, z, None, opts, state, tags)
-        loss = 0.5 * jnp.sum(state.f_info.residual ** 2)
-        return z, state, done, result, loss
+    state = _lm_init(solver, fn, z0, opts, tags)
+    step = lambda z, state: _lm_step(solver, fn, z, state, opts, tags)  # noqa: E731
 
     z, log, hist, n_acc_prev = z0, [], [], 0
     best = (np.inf, np.asarray(z0))
@@ -618,9 +646,10 @@ def _fit_optax(res_z, z0, names, method, max_steps, rtol, lr, patience, progress
 # Identifiability
 # ---------------------------------------------------------------------------------------------
 
-def log_jacobian(residual_fn, values: dict, names) -> np.ndarray:
+def log_jacobian(residual_fn, values: dict, names, with_residuals: bool = False):
     """Jacobian of the residuals with respect to ``log p`` of the named parameters
-    (forward mode), at ``values``."""
+    (forward mode), at ``values``; with ``with_residuals`` also the residuals themselves
+    (from the same compiled program)."""
     names = tuple(names)
     base = {k: jnp.asarray(v, dtype=float) for k, v in values.items()}
 
@@ -628,10 +657,17 @@ def log_jacobian(residual_fn, values: dict, names) -> np.ndarray:
         v = dict(base)
         for i, n in enumerate(names):
             v[n] = jnp.exp(lp[i])
-        return residual_fn(v)
+        r = residual_fn(v)
+        return r, r
 
     lp0 = jnp.log(jnp.asarray([float(values[n]) for n in names]))
-    return np.asarray(jax.jit(jax.jacfwd(f))(lp0))
+    jac, r = jax.jit(jax.jacfwd(f, has_aux=True))(lp0)
+    return (np.asarray(jac), np.asarray(r)) if with_residuals else np.asarray(jac)
+
+
+def _columns(jac, names, want) -> np.ndarray:
+    names = list(names)
+    return jac[:, [names.index(n) for n in want]]
 
 
 def combination_label(vec: dict, tol=0.05) -> str:
@@ -643,13 +679,21 @@ def combination_label(vec: dict, tol=0.05) -> str:
 
 
 def identifiability(residual_fn, values: dict, names, id_tol: float = 0.02,
-                    null_tol: float = 1e-8, residuals=None) -> dict:
+                    null_tol: float = 1e-8, residuals=None, jacobian=None) -> dict:
     """Singular values, correlations, 95 % intervals and labelled singular directions of the
-    fit at ``values`` (see module docstring). ``names`` are the free parameters."""
+    fit at ``values`` (see module docstring). ``names`` are the free parameters.
+    ``jacobian=(jac, jac_names)`` and ``residuals`` reuse a :func:`log_jacobian` over a
+    superset of ``names`` (one compilation for this and :func:`gauge_check`)."""
     names = tuple(names)
-    jac = log_jacobian(residual_fn, values, names)
-    r = np.asarray(jax.jit(residual_fn)({k: jnp.asarray(v) for k, v in values.items()})
-                   if residuals is None else residuals)
+    if jacobian is None:
+        jac, r = log_jacobian(residual_fn, values, names, with_residuals=True)
+    else:
+        jac = _columns(jacobian[0], jacobian[1], names)
+        r = None
+    if residuals is not None:
+        r = np.asarray(residuals)
+    elif r is None:
+        r = np.asarray(jax.jit(residual_fn)({k: jnp.asarray(v) for k, v in values.items()}))
     m, p = jac.shape
     u, s, vt = np.linalg.svd(jac, full_matrices=False)
     smax = float(s[0]) if s.size else 0.0
@@ -695,11 +739,13 @@ def identifiability(residual_fn, values: dict, names, id_tol: float = 0.02,
     }
 
 
-def gauge_check(residual_fn, values: dict, keys=TKACHENKO_KEYS) -> dict:
+def gauge_check(residual_fn, values: dict, keys=TKACHENKO_KEYS, jacobian=None) -> dict:
     """For each known exact symmetry, ``‖J v‖/(‖J‖₂‖v‖)`` on the Jacobian over all ``keys``
-    (≈ 1e-15 confirms a null direction), and the number of numerically null singular values."""
+    (≈ 1e-15 confirms a null direction), and the number of numerically null singular values.
+    ``jacobian=(jac, jac_names)``: columns of a :func:`log_jacobian` over a superset."""
     keys = tuple(k for k in keys if k in values)
-    jac = log_jacobian(residual_fn, values, keys)
+    jac = (log_jacobian(residual_fn, values, keys) if jacobian is None
+           else _columns(jacobian[0], jacobian[1], keys))
     s = np.linalg.svd(jac, compute_uv=False)
     norm = float(s[0])
     out = {}

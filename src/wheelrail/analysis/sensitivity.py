@@ -346,22 +346,24 @@ def _projection(model, speed, uc, v_re, v_im, y_eq):
     omega = om0 - jnp.linalg.solve(jac, spin_rate(om0))
     y = y_eq.at[2 * nq:].set(omega)
     f = lambda yy: vector_field(0.0, yy, args)
-    _, av_re = jax.jvp(f, (y,), (v_re,))
-    _, av_im = jax.jvp(f, (y,), (v_im,))
-    val = uc @ (av_re + 1j * av_im)
+    # both tangents in one batched jvp (the primal is traced once)
+    av = jax.vmap(lambda t: jax.jvp(f, (y,), (t,))[1])(jnp.stack([v_re, v_im]))
+    val = uc @ (av[0] + 1j * av[1])
     return jnp.stack([jnp.real(val), jnp.imag(val)])
 
 
 @eqx.filter_jit
 def _projection_gradient(model, speed, uc, v_re, v_im, y_eq):
-    """d/d(model, V) of :func:`_projection` (two reverse passes); compiled once per vehicle
-    structure (u, v and the equilibrium are arguments, not constants)."""
+    """d/d(model, V) of :func:`_projection`, by forward mode over the parameters (two outputs,
+    ~100 inputs: reverse mode would run fewer passes, but its program takes twice as long
+    to compile, 13 s against 7 s for the Co-Co locomotive, and the passes cost ~10 ms);
+    compiled once per vehicle structure (u, v and the equilibrium are arguments)."""
     params, static = eqx.partition(model, eqx.is_inexact_array)
 
     def proj(p, v):
         return _projection(eqx.combine(p, static), v, uc, v_re, v_im, y_eq)
 
-    return jax.jacrev(proj, argnums=(0, 1))(params, speed)
+    return jax.jacfwd(proj, argnums=(0, 1))(params, speed)
 
 
 def eigenvalue_gradient(model, speed, idx=None, vector: ParameterVector | None = None):

@@ -129,12 +129,17 @@ def _agm_elliptic(g, delta):
     b = jnp.sqrt(g)
     gamma = 0.5 * jnp.ones_like(g)  # c1/δ
     sigma = sigma + delta * gamma * gamma  # n = 1: 2^0 c1²/δ
-    for n in range(1, _AGM_ITERS):
+
+    def agm_step(n, carry):
+        a, b, gamma, sigma = carry
         a_next = 0.5 * (a + b)
         b = jnp.sqrt(a * b)
         gamma = delta * gamma * gamma / (4.0 * a_next)  # c_{n+1}/δ
         sigma = sigma + (2.0**n) * delta * gamma * gamma
-        a = a_next
+        return a_next, b, gamma, sigma
+
+    # a loop, not unrolled: the program (and its derivatives) compile several times faster
+    a, b, gamma, sigma = jax.lax.fori_loop(1, _AGM_ITERS, agm_step, (a, b, gamma, sigma))
     K = jnp.pi / (2.0 * a)
     E = K * (1.0 - delta * sigma)
     return K, E, sigma
@@ -157,9 +162,11 @@ def _newton_log_axis_ratio(u):
     v = jnp.abs(u)
     t = v / 1.5  # L(s) ≥ 1.5 s: start right of the root; L convex ⇒ monotone convergence
     dL = _dlog_curvature_ratio
-    for _ in range(_NEWTON_ITERS):
-        t = t - (_log_curvature_ratio(t) - v) / dL(t)
-        t = jnp.maximum(t, 0.0)
+
+    def newton_step(_, t):
+        return jnp.maximum(t - (_log_curvature_ratio(t) - v) / dL(t), 0.0)
+
+    t = jax.lax.fori_loop(0, _NEWTON_ITERS, newton_step, t)
     return jnp.sign(u) * t
 
 
@@ -194,12 +201,15 @@ def _mean_radius_factor(t):
     b = jnp.ones_like(ts)
     c = jnp.sinh(0.5 * ts)
     total = jnp.cosh(ts) - c * c
-    for n in range(1, _AGM_ITERS):
+
+    def agm_step(n, carry):
+        a, b, c, total = carry
         a_next = 0.5 * (a + b)
         b = jnp.sqrt(a * b)
         c = c * c / (4.0 * a_next)
-        total = total - (2.0**n) * c * c
-        a = a_next
+        return a_next, b, c, total - (2.0**n) * c * c
+
+    a, b, c, total = jax.lax.fori_loop(1, _AGM_ITERS, agm_step, (a, b, c, total))
     near = jnp.cbrt(total / a)  # (4/π · π/(4M) · total)^{1/3}
     # |t| form: (2E(e)/π)^{1/3} e^{|t|/6}, g = e^{−|t|}
     s = jnp.maximum(jnp.abs(t), 0.5)

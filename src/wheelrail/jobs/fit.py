@@ -58,9 +58,12 @@ def run_fit_config(cfg, out, method=None, plot=None, progress=True, max_steps=No
     res = idf.fit(fn_opt, space, current, **kw)
     res.n_iter += iters
     res.wall_s += wall
-    ident = idf.identifiability(fn, res.values, space.free)
     keys = [k for k in idf.TKACHENKO_KEYS] + (["f0"] if dyn is not None else [])
-    gauge = idf.gauge_check(fn, res.values, keys=tuple(keys))
+    # one Jacobian (and the residuals) over the gauge keys and the free set, for both reports
+    both = tuple(dict.fromkeys([k for k in keys if k in res.values] + list(space.free)))
+    jac, r = idf.log_jacobian(fn, res.values, both, with_residuals=True)
+    ident = idf.identifiability(fn, res.values, space.free, residuals=r, jacobian=(jac, both))
+    gauge = idf.gauge_check(fn, res.values, keys=tuple(keys), jacobian=(jac, both))
     values = idf.normalise_gauge(res.values)
     simulated = None
     if dyn is not None:  # the time histories with the fitted values (errors and figure)
