@@ -190,6 +190,21 @@ def _all_finite(c):
     return all(np.all(np.isfinite(np.asarray(v))) for v in c)
 
 
+def _onset_scalar(y_rel, psi, vy, vpsi, om):
+    cc = wheelset_contact(GEOM, LAW, FLANGE, Q, V, y_rel, psi, vy, vpsi, om)
+    return jnp.sum(cc.Fy ** 2 + cc.Mz ** 2) + jnp.sum(cc.Ty) + jnp.sum(cc.N1 + cc.N2)
+
+
+def _onset_forces(yy, psi, vy, vpsi, om):
+    cc = wheelset_contact(GEOM, LAW, FLANGE, Q, V, yy, psi, vy, vpsi, om)
+    return jnp.concatenate([cc.Fy, cc.Mz])
+
+
+# jitted once for the four cases (run eagerly, every primitive would compile alone)
+_onset_grads = jax.jit(jax.grad(_onset_scalar, argnums=(0, 1, 2, 3, 4)))
+_onset_jac = jax.jit(jax.jacfwd(_onset_forces))
+
+
 @pytest.mark.parametrize("y, omega", [
     (CLEAR, V / R0),                      # flange onset, left wheel: p = 0 exactly
     (-CLEAR, V / R0),                     # flange onset, right wheel
@@ -203,19 +218,12 @@ def test_no_nan_at_onset_and_zero_creepage(y, omega):
         assert np.any(per_wheel(c, "penetration") == 0.0)  # exact onset reached
         assert np.all(per_wheel(c, "N2") == 0.0)
 
-    def scalar(y_rel, psi, vy, vpsi, om):
-        cc = wheelset_contact(GEOM, LAW, FLANGE, Q, V, y_rel, psi, vy, vpsi, om)
-        return jnp.sum(cc.Fy ** 2 + cc.Mz ** 2) + jnp.sum(cc.Ty) + jnp.sum(cc.N1 + cc.N2)
-
     args = [jnp.atleast_1d(f64(v)) for v in (y, 0.0, 0.0, 0.0, omega)]
-    grads = jax.grad(scalar, argnums=(0, 1, 2, 3, 4))(*args)
+    grads = _onset_grads(*args)
     for g in grads:
         assert np.all(np.isfinite(np.asarray(g)))
     # gradients of each force component w.r.t. y_rel (a Jacobian) are finite too
-    jac = jax.jacfwd(lambda yy: jnp.concatenate([
-        wheelset_contact(GEOM, LAW, FLANGE, Q, V, yy, args[1], args[2], args[3], args[4]).Fy,
-        wheelset_contact(GEOM, LAW, FLANGE, Q, V, yy, args[1], args[2], args[3], args[4]).Mz]))(
-        args[0])
+    jac = _onset_jac(*args)
     assert np.all(np.isfinite(np.asarray(jac)))
 
 

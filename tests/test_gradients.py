@@ -81,15 +81,18 @@ def test_no_nan_at_zero_creepage_and_flange_onset(loco):
     names = loco.state_names()
     centred = loco.initial_state(30.0)  # pure rolling: every creepage is exactly zero
     onset = centred.at[names.index("ws1.y")].set(float(loco.geometry.flange_clearance))
+    # jitted (one compilation for both states; run eagerly, every primitive compiles alone)
+    jac_fn = jax.jit(jax.jacfwd(lambda s: wr.vector_field(0.0, s, args)))
     for y in (centred, onset):
-        jac = jax.jacfwd(lambda s: wr.vector_field(0.0, s, args))(y)
+        jac = jac_fn(y)
         assert np.all(np.isfinite(np.asarray(jac)))
 
     def scalar(model, y):
         return jnp.sum(wr.vector_field(0.0, y, model.run_args(30.0)) ** 2)
 
+    grad_fn = eqx.filter_jit(eqx.filter_grad(scalar))
     for y in (centred, onset):
-        grads = eqx.filter_grad(scalar)(loco, y)
+        grads = grad_fn(loco, y)
         leaves = jax.tree_util.tree_leaves(grads)
         assert all(np.all(np.isfinite(np.asarray(leaf))) for leaf in leaves)
 
@@ -144,8 +147,9 @@ def test_reverse_mode_through_simulate_adaptive(loco):
                        max_steps=4000, adjoint=adjoint)
         return jnp.mean(sol.y[:, 0] ** 2) * 1e4
 
-    g = float(jax.grad(loss)(30.0, "reverse"))
-    ref = float(jax.jacfwd(loss)(30.0, "forward"))
+    # jitted: run eagerly, every post-processing primitive of the derivative compiles alone
+    g = float(jax.jit(jax.grad(loss), static_argnums=1)(30.0, "reverse"))
+    ref = float(jax.jit(jax.jacfwd(loss), static_argnums=1)(30.0, "forward"))
     assert g != 0.0
     np.testing.assert_allclose(g, ref, rtol=1e-8)
 

@@ -69,12 +69,18 @@ def test_elastic_wheelset_nonlinear_at_or_below_linear(elastic_result):
     assert doc["bracket_m_s"] == [lo, hi] and doc["linear_critical_speed_m_s"] == r.linear_speed
 
 
+@pytest.fixture(scope="module")
+def worn_result(loco):
+    """The worn locomotive's nonlinear critical speed (every mode counts), 22-34 m/s."""
+    return N.nonlinear_critical_speed(loco, v_max=34.0, v_min=22.0, n_speeds=7, t_end=40.0,
+                                      tol=0.1)
+
+
 @pytest.mark.slow
-def test_worn_locomotive_subcritical_hopf(loco):
+def test_worn_locomotive_subcritical_hopf(worn_result):
     """Flange contact keeps the worn locomotive hunting well below its linear critical speed
     (subcritical Hopf bifurcation): measured 27.44-27.50 m/s against 31.83 m/s."""
-    r = N.nonlinear_critical_speed(loco, v_max=34.0, v_min=22.0, n_speeds=7, t_end=40.0,
-                                   tol=0.1)
+    r = worn_result
     assert r.found, r.message
     assert r.bracket[1] - r.bracket[0] <= 0.1 + 1e-12
     assert r.linear_speed == pytest.approx(31.83, abs=0.05)
@@ -144,7 +150,7 @@ def test_limit_cycles_are_classified_by_carbody_participation(loco_new):
 
 
 @pytest.mark.slow
-def test_worn_hunts_at_a_lower_speed_than_new_bogie_hunting(loco, loco_new):
+def test_worn_hunts_at_a_lower_speed_than_new_bogie_hunting(worn_result, loco_new):
     """Issue 6: by bogie hunting the worn locomotive is the less stable (measured 27.50 against
     44.31 m/s); the new wheels' carbody cycles (16-28 m/s) are reported, not counted."""
     new = N.nonlinear_critical_speed(loco_new, v_max=50.0, v_min=36.0, n_speeds=8, t_end=40.0,
@@ -152,9 +158,11 @@ def test_worn_hunts_at_a_lower_speed_than_new_bogie_hunting(loco, loco_new):
     assert new.found, new.message
     assert 43.0 < new.speed < 46.0 and new.bracket[1] - new.bracket[0] <= 0.1 + 1e-12
     assert np.all(new.carbody_ratios[new.persistent] < 0.5)
-    worn = N.nonlinear_critical_speed(loco, v_max=34.0, v_min=22.0, n_speeds=7, t_end=40.0,
-                                      mode="bogie", linear=False)
+    # the worn locomotive's cycles are all the running gear's (so mode="bogie" would give the
+    # same speed; the run of worn_result, with every mode counted, is reused)
+    worn = worn_result
     assert worn.found and worn.speed < new.speed - 10.0
+    assert np.all(worn.carbody_ratios[worn.persistent] < 0.5)
     doc = json.loads(json.dumps(new.as_dict()))
     assert doc["mode"] == "bogie" and "carbody_ratio" in doc["branch"][0]
 

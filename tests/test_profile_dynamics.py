@@ -32,14 +32,23 @@ def _loss(model, ts):
     return loss
 
 
+# the contact of a state, jitted (run eagerly, every primitive of the profile contact would
+# compile alone)
+_contact = eqx.filter_jit(lambda m, y: m.contact(m.assemble(), 30.0, y))
+
+
 @pytest.mark.slow
 def test_gradient_wrt_flange_wear_through_simulation(loco):
     loss = _loss(loco, jnp.linspace(0.0, 2.0, 101))
-    f, g = jax.jit(loss), jax.jit(jax.grad(loss))
+    # one compiled program for the values and the gradient (the values under jax.grad are
+    # those of the plain solve, docs/adjoint.md); a second program would cost more than the
+    # two extra reverse passes
+    vg = jax.jit(jax.value_and_grad(loss))
+    f = lambda w: vg(w)[0]  # noqa: E731
     w0 = 0.006
-    con = loco.contact(loco.assemble(), 30.0, loco.initial_state(30.0, **KICK))
+    con = _contact(loco, loco.initial_state(30.0, **KICK))
     assert float(jnp.max(con.N2)) > 0  # the run starts in flange contact
-    grad = float(g(w0))
+    grad = float(vg(w0)[1])
     # the tables are C¹ (Catmull–Rom), not C², so the central difference converges only once
     # h is well below the table steps (seen: 1e-6 -> 3.5e-4 rel., 1e-7 -> 1.6e-5, 1e-8 -> 1e-7)
     h = 1e-8
@@ -67,5 +76,5 @@ def test_vmap_sweep_over_wear_compiles_once(loco):
     n2 = []
     for i, w in enumerate(wears):
         m = eqx.tree_at(lambda m: m.geometry.wear, loco, jnp.asarray(w))
-        n2.append(float(jnp.max(m.contact(m.assemble(), 30.0, a[i, 0]).N2[0])))
+        n2.append(float(jnp.max(_contact(m, a[i, 0]).N2[0])))
     assert n2[0] > n2[1] > n2[2] > 0

@@ -517,21 +517,12 @@ def test_sharding_over_two_cpu_devices_matches_one_device():
 NEEDS_DASK = "needs the [distributed] extra: pip install 'wheelrail[distributed]'"
 
 
-def test_dask_backend_matches_local_50_points(ws):
-    pytest.importorskip("distributed", reason=NEEDS_DASK)
-    pts = sw.grid(speed=np.linspace(20, 62, 10), **{"flange.f0": [0.1, 0.2, 0.3, 0.4, 0.5]})
-    local = sw.run_sweep(ws, pts, T_END, chunk_size=10, progress=False)
-    dask = sw.run_sweep(ws, pts, T_END, chunk_size=10, progress=False, backend="dask")
-    assert dask.info["backend"] == "dask" and dask.info["n_chunks"] == 5
-    assert 1 <= len(dask.info["workers"]) <= 2
-    assert_tables_close(dask.table, local.table)
-
-
 @pytest.mark.slow
 def test_dask_10k_points_on_local_cluster(ws):
     """10 000 points (100 speeds x 100 flange friction values, 0.5 s each) as 40 tasks of 250
-    on a LocalCluster of 2 single-threaded workers; chunks 0 and 20 rerun locally, with the
-    same chunk layout, agree to 1e-9."""
+    on a LocalCluster of 2 single-threaded workers (made and closed by run_sweep); chunks 0
+    and 20 rerun locally, with the same chunk layout, agree to 1e-9. (This replaced a
+    50-point comparison with the local backend: the same path, checked here on 500 points.)"""
     pytest.importorskip("distributed", reason=NEEDS_DASK)
     chunk = 250
     pts = sw.grid(speed=np.linspace(20, 60, 100), **{"flange.f0": np.linspace(0.1, 0.4, 100)})
@@ -539,6 +530,7 @@ def test_dask_10k_points_on_local_cluster(ws):
     res = sw.run_sweep(ws, pts, T_END, chunk_size=chunk, backend="dask", progress=False)
     wall = time.perf_counter() - t0
     assert res.n_points == 10_000 and res.info["n_chunks"] == 40
+    assert res.info["backend"] == "dask" and 1 <= len(res.info["workers"]) <= 2
     assert res.table["success"].all(), set(res.table["message"])
     rows = np.r_[0:chunk, 20 * chunk:21 * chunk]
     subset = {k: v[rows] for k, v in pts.items()}

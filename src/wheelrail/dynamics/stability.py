@@ -35,10 +35,13 @@ def equilibrium(model: VehicleModel, speed, iterations: int = 8):
     def spin_rate(omega):
         return vector_field(0.0, y.at[2 * nq :].set(omega), args)[2 * nq :]
 
-    omega = jnp.full(model.n_wheelsets, 1.0) * speed / model.geometry.r0
-    for _ in range(iterations):
+    def newton(_, omega):
         jac = jax.jacfwd(spin_rate)(omega)
-        omega = omega - jnp.linalg.solve(jac, spin_rate(omega))
+        return omega - jnp.linalg.solve(jac, spin_rate(omega))
+
+    omega = jnp.full(model.n_wheelsets, 1.0) * speed / model.geometry.r0
+    # a loop, not unrolled: eight copies of the field's Jacobian made the program 4x larger
+    omega = jax.lax.fori_loop(0, iterations, newton, omega)
     return y.at[2 * nq :].set(omega)
 
 
