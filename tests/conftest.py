@@ -23,6 +23,10 @@ if _cache:
     os.environ["JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS"] = "0.2"
     os.environ["JAX_PERSISTENT_CACHE_MIN_ENTRY_SIZE_BYTES"] = "0"
 
+# the command line's own compilation cache (wheelrail.cli._cache) stays out of the user's
+# home: the tests' cache above (JAX_COMPILATION_CACHE_DIR, which the CLI leaves alone), or off
+os.environ["WHEELRAIL_CACHE_DIR"] = _cache or "off"
+
 
 # The longest files first (CPU seconds of a cold run on 2 cores, rounded): pytest-xdist hands
 # out whole files (--dist loadfile, pyproject.toml), so that a file's compilations and module

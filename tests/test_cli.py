@@ -15,6 +15,7 @@ import json
 import math
 import re
 import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -303,3 +304,46 @@ def test_paper(tmp_path):
     # 15 s: settling time 0.6 * 15 = 9 s leaves enough hunting cycles to measure a period
     proc = run_cli(tmp_path, "paper", "--out", "out", "--t-end", "15", "--quiet")
     check_paper_output(tmp_path, proc, full=True)
+
+
+# ------------------------------------------------- the command line's compilation cache
+
+def test_cache_dir_resolution(tmp_path):
+    from wheelrail.cli._cache import cache_dir
+
+    home = Path.home()
+    assert cache_dir({}) == home / ".cache" / "wheelrail" / "jax"
+    assert cache_dir({"XDG_CACHE_HOME": str(tmp_path)}) == tmp_path / "wheelrail" / "jax"
+    assert cache_dir({"WHEELRAIL_CACHE_DIR": str(tmp_path / "c"),
+                      "XDG_CACHE_HOME": "/x"}) == tmp_path / "c"
+    for off in ("off", "OFF", "0", ""):
+        assert cache_dir({"WHEELRAIL_CACHE_DIR": off}) is None
+    # JAX's own setting wins: the command line leaves it alone
+    assert cache_dir({"JAX_COMPILATION_CACHE_DIR": "/j", "WHEELRAIL_CACHE_DIR": "/w"}) is None
+
+
+def test_second_run_loads_compiled_programs_from_the_cache(tmp_path):
+    """A command fills its cache; a second run in a new process reads it (no new entries);
+    WHEELRAIL_CACHE_DIR=off writes no wheelrail cache under XDG_CACHE_HOME."""
+    import os
+
+    env = {k: v for k, v in os.environ.items()
+           if not k.startswith("JAX_COMPILATION_CACHE") and k != "WHEELRAIL_CACHE_DIR"}
+
+    def run(**extra):
+        proc = subprocess.run([sys.executable, "-m", "wheelrail", "stability", "wheelset_elastic",
+                               "--json"], cwd=tmp_path, env={**env, **extra},
+                              capture_output=True, text=True, timeout=600)
+        assert proc.returncode == 0, proc.stderr[-2000:]
+        return json.loads(proc.stdout)
+
+    cache = tmp_path / "cache"
+    first = run(WHEELRAIL_CACHE_DIR=str(cache))
+    entries = sorted(p.name for p in cache.rglob("*") if p.is_file())
+    assert entries, "nothing cached"
+    second = run(WHEELRAIL_CACHE_DIR=str(cache))
+    assert sorted(p.name for p in cache.rglob("*") if p.is_file()) == entries
+    assert second == first
+    xdg = tmp_path / "xdg"
+    run(WHEELRAIL_CACHE_DIR="off", XDG_CACHE_HOME=str(xdg))
+    assert not (xdg / "wheelrail").exists()  # (matplotlib keeps its font list there)

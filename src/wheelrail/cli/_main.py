@@ -6,6 +6,9 @@ implausible value: docs/input_checks.md) ends with one line ``wheelrail: error: 
 the field and exit status 2, with nothing written; a merely unusual value gives one line
 ``wheelrail: warning: …``. A solve that fails prints why and exits with status 1, also writing
 nothing. Ctrl-C ends with ``wheelrail: interrupted`` and exit status 130.
+
+Compiled programs are kept on disk between runs (:mod:`wheelrail.cli._cache`,
+docs/compilation_cache.md); ``WHEELRAIL_CACHE_DIR=off`` turns that off.
 """
 
 from __future__ import annotations
@@ -15,6 +18,7 @@ import warnings
 
 from .._util.ranges import RangeWarning, range_checks
 from . import critical_speed, fit, profiles, run, sensitivity, sweep, turnout
+from ._cache import enable_compilation_cache
 from ._common import InputError, Parser, add_range_flag, check_arguments
 
 __all__ = ["main"]
@@ -46,6 +50,7 @@ def main(argv=None) -> int:
     try:
         parser = build_parser()
         args = parser.parse_args(argv)
+        enable_compilation_cache()  # after parsing: --help and usage errors leave no cache
         with warnings.catch_warnings():
             warnings.simplefilter("always", RangeWarning)  # every occurrence, every run
             warnings.showwarning = _one_line_warning
