@@ -80,3 +80,41 @@ def test_interrupted_csv_leaves_nothing_behind(tmp_path):
     with pytest.raises(KeyboardInterrupt):
         atomic_write(tmp_path / "run.csv", interrupted)
     assert list(tmp_path.iterdir()) == []
+
+
+# ------------------------------------------------ the files of one job: all or nothing
+
+def test_job_files_are_written_all_or_nothing(tmp_path):
+    """atomic_write_all: a writer failing on the third file (or Ctrl-C there) leaves none of
+    the new files and no temporary file, and the existing files as they were; a target that
+    is a folder is refused before anything is written; umask honoured as for single files."""
+    from wheelrail._util.files import atomic_write_all
+
+    (tmp_path / "b.json").write_text("old")
+
+    def boom(fh):
+        fh.write(b"partial")
+        raise OSError(28, "No space left on device")
+
+    def interrupted(fh):
+        raise KeyboardInterrupt
+
+    for failing, exc in ((boom, OSError), (interrupted, KeyboardInterrupt)):
+        entries = [(tmp_path / "a.csv", lambda fh: fh.write("a"), "w"),
+                   (tmp_path / "b.json", lambda fh: fh.write("new"), "w"),
+                   (tmp_path / "c.png", failing, "wb")]
+        with pytest.raises(exc):
+            atomic_write_all(entries)
+        assert sorted(p.name for p in tmp_path.iterdir()) == ["b.json"]
+        assert (tmp_path / "b.json").read_text() == "old"
+    (tmp_path / "d.png").mkdir()
+    with pytest.raises(IsADirectoryError):
+        atomic_write_all([(tmp_path / "a.csv", lambda fh: fh.write("a"), "w"),
+                          (tmp_path / "d.png", lambda fh: fh.write(b"x"), "wb")])
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["b.json", "d.png"]
+    with umask(0o027):
+        atomic_write_all([(tmp_path / "a.csv", lambda fh: fh.write("a"), "w"),
+                          (tmp_path / "sub" / "e.bin", lambda fh: fh.write(b"e"), "wb")])
+    assert (tmp_path / "a.csv").read_text() == "a" and (tmp_path / "sub" / "e.bin").read_bytes() == b"e"
+    assert (tmp_path / "b.json").read_text() == "old"
+    assert stat.S_IMODE((tmp_path / "a.csv").stat().st_mode) == 0o640

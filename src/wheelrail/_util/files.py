@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["atomic_write", "json_safe"]
+__all__ = ["atomic_write", "atomic_write_all", "json_safe"]
 
 
 def _umask() -> int:
@@ -43,6 +43,43 @@ def atomic_write(path, write_fn, mode="w", suffix=None):
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
+
+
+def _stage(path: Path, write_fn, mode: str) -> str:
+    """Write ``path``'s content to a hidden temporary file beside it; returns its name."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=path.suffix)
+    os.chmod(tmp, 0o666 & ~_umask())  # as atomic_write: the mode of a plain open()
+    try:
+        with os.fdopen(fd, mode, **({"newline": ""} if "b" not in mode else {})) as fh:
+            write_fn(fh)
+    except BaseException:
+        os.unlink(tmp)
+        raise
+    return tmp
+
+
+def atomic_write_all(entries):
+    """The files of one job, all or nothing: ``entries`` is an iterable of ``(path, write_fn,
+    mode)``. Every file is first written to a temporary file in its folder; only when all of
+    them are written (a full disk, a failing writer or Ctrl-C leaves none of the new files)
+    are they renamed into place, one ``os.replace`` each, which cannot fail half-way for
+    lack of space. Existing files of other names in the folders are left alone."""
+    entries = [(Path(p), fn, mode) for p, fn, mode in entries]
+    for path, _, _ in entries:  # a rename onto a folder would fail after the first renames
+        if path.is_dir():
+            raise IsADirectoryError(21, "Is a directory", str(path))
+    staged: list[tuple[str, Path]] = []
+    try:
+        for path, fn, mode in entries:
+            staged.append((_stage(path, fn, mode), path))
+    except BaseException:
+        for tmp, _ in staged:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+        raise
+    for tmp, path in staged:
+        os.replace(tmp, path)
 
 
 def json_safe(obj):

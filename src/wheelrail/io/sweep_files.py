@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._util.files import atomic_write, json_safe
+from .._util.files import atomic_write, atomic_write_all, json_safe
 from ..analysis.limit_states import LIMIT_STATE_CRITERIA
 from ..analysis.sweep import METRICS, SweepResult
 
@@ -96,6 +96,6 @@ def write_sweep_files(out_dir, result: SweepResult, extra: dict | None = None,
     files["csv"] = (out / "sweep.csv", sweep_csv_text(result), "w")
     files["json"] = (out / "sweep.json", sweep_json_text(result, extra), "w")
     out.mkdir(parents=True, exist_ok=True)
-    for path, content, mode in files.values():
-        atomic_write(path, lambda fh, c=content: fh.write(c), mode=mode)
+    atomic_write_all((path, lambda fh, c=content: fh.write(c), mode)
+                     for path, content, mode in files.values())
     return {k: v[0] for k, v in files.items()}

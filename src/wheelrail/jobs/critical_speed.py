@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from .._util.errors import InputError
-from .._util.files import atomic_write, json_safe
+from .._util.files import atomic_write_all, json_safe
 from ..analysis.critical_speed import nonlinear_critical_speed, stability_map
 from ..contact.geometry import ConicalWheel
 from ..io.vehicle_file import load_vehicle_ref
@@ -68,8 +68,8 @@ def run_critical_speed(vehicle, out, *, v_min: float = 10.0, v_max: float = 50.0
     images = {name: render(fig) for name, fig in figures.items()}
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    atomic_write(out / "critical_speed.json", lambda fh: fh.write(body))
-    for name, data in images.items():
-        atomic_write(out / name, lambda fh, data=data: fh.write(data), mode="wb")
+    atomic_write_all([(out / "critical_speed.json", lambda fh: fh.write(body), "w")]
+                     + [(out / name, lambda fh, data=data: fh.write(data), "wb")
+                        for name, data in images.items()])
     return {"result": res, "stability_map": smap,
             "files": [out / "critical_speed.json", *(out / n for n in images)]}

@@ -20,7 +20,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .._util.files import atomic_write, json_safe
+from .._util.files import atomic_write_all, json_safe
 from ..analysis import identification as idf
 from ..analysis.fit_residuals import residual_function
 from ..io.fit_config import FitConfigError, load_fit_config, update_toml_values  # noqa: F401
@@ -104,11 +104,12 @@ def run_fit_config(cfg, out, method=None, plot=None, progress=True, max_steps=No
         fig = plot_fit(res.values, cfg["curves"], cfg["histories"], dyn,
                        None if simulated is None else simulated[0])
         image = render(fig, format=Path(plot).suffix[1:] or "png", dpi=120)
-    atomic_write(out, lambda fh: fh.write(text))
-    atomic_write(report_path, lambda fh: fh.write(body + "\n"))
-    atomic_write(log_path, lambda fh: fh.write(log_text))
+    writes = [(out, lambda fh: fh.write(text), "w"),
+              (report_path, lambda fh: fh.write(body + "\n"), "w"),
+              (log_path, lambda fh: fh.write(log_text), "w")]
     if image is not None:
-        atomic_write(plot, lambda fh: fh.write(image), mode="wb")
+        writes.append((plot, lambda fh: fh.write(image), "wb"))
+    atomic_write_all(writes)
     report["outputs"] = {"vehicle": str(out), "report": str(report_path), "log": str(log_path),
                          "plot": str(plot) if plot else None}
     return report

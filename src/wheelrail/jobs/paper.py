@@ -14,7 +14,7 @@ import json
 from pathlib import Path
 
 from .._util.errors import SolveError
-from .._util.files import atomic_write, json_safe
+from .._util.files import atomic_write_all, json_safe
 from ..analysis.paper_metrics import PAPER_VALUES, TOLERANCES, paper_metrics
 from ..dynamics.initial import lateral_kick
 from ..dynamics.simulation import simulate
@@ -80,9 +80,9 @@ def run_paper(out_dir, vehicle="loco_2te116_worn", speeds=(10.0, 20.0, 30.0),
     images = {name: plotting.render(fig) for name, fig in figures.items()}
     body = json.dumps(json_safe(summary), indent=2, allow_nan=False)
     out.mkdir(parents=True, exist_ok=True)
-    for name, data in images.items():
-        atomic_write(out / name, lambda fh, data=data: fh.write(data), mode="wb")
-    atomic_write(out / "summary.json", lambda fh: fh.write(body))
+    atomic_write_all([(out / name, lambda fh, data=data: fh.write(data), "wb")
+                      for name, data in images.items()]
+                     + [(out / "summary.json", lambda fh: fh.write(body), "w")])
     summary["figures"] = sorted(figures)
     return summary
 

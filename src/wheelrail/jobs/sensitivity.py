@@ -12,7 +12,7 @@ import math
 from pathlib import Path
 
 from .._util.errors import SolveError
-from .._util.files import atomic_write, json_safe
+from .._util.files import atomic_write_all, json_safe
 from .._util.progress import heartbeat
 from ..analysis.sensitivity import SensitivityTable, sensitivities
 from ..io.sensitivity_config import sensitivity_csv_text
@@ -47,6 +47,6 @@ def run_sensitivity_config(cfg: dict, out_dir, progress=None) -> tuple[Sensitivi
              "json": (out / "sensitivity.json", js, "w"),
              "figure": (out / "elasticities.png", png, "wb")}
     out.mkdir(parents=True, exist_ok=True)
-    for path, content, mode in files.values():
-        atomic_write(path, lambda fh, c=content: fh.write(c), mode=mode)
+    atomic_write_all((path, lambda fh, c=content: fh.write(c), mode)
+                     for path, content, mode in files.values())
     return table, {k: str(v[0]) for k, v in files.items()}

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from .._util.errors import InputError
-from .._util.files import atomic_write, json_safe
+from .._util.files import atomic_write_all, json_safe
 from ..analysis.turnout import solve_turnout, turnout_metrics, turnout_series
 from ..io.vehicle_file import load_vehicle_ref
 from ..track.layout import TrackElement, build_track
@@ -66,7 +66,7 @@ def run_turnout(vehicle="loco_2te116_worn", speed=10.0, out=None, track=None, pr
         for row in data:
             fh.write(",".join(f"{v:.9g}" for v in row) + "\n")
 
-    atomic_write(out / f"{tag}.csv", write_csv)
-    atomic_write(out / f"{tag}.json", lambda fh: fh.write(body))
-    atomic_write(out / f"{tag}.png", lambda fh: fh.write(image), mode="wb")
+    atomic_write_all([(out / f"{tag}.csv", write_csv, "w"),
+                      (out / f"{tag}.json", lambda fh: fh.write(body), "w"),
+                      (out / f"{tag}.png", lambda fh: fh.write(image), "wb")])
     return met
