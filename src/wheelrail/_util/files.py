@@ -30,14 +30,8 @@ def atomic_write(path, write_fn, mode="w", suffix=None):
     ``write_fn(fh)`` writes the content; the file gets the permissions of a plain ``open()``
     (honouring the umask)."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=suffix or path.suffix)
-    # mkstemp creates the file 0600; give it the mode a plain open() would (0666 less umask),
-    # so that colleagues on a shared machine can read the results
-    os.chmod(tmp, 0o666 & ~_umask())
+    tmp = _stage(path, write_fn, mode, suffix)
     try:
-        with os.fdopen(fd, mode, **({"newline": ""} if "b" not in mode else {})) as fh:
-            write_fn(fh)
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
@@ -45,11 +39,14 @@ def atomic_write(path, write_fn, mode="w", suffix=None):
         raise
 
 
-def _stage(path: Path, write_fn, mode: str) -> str:
+def _stage(path: Path, write_fn, mode: str, suffix=None) -> str:
     """Write ``path``'s content to a hidden temporary file beside it; returns its name."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=path.suffix)
-    os.chmod(tmp, 0o666 & ~_umask())  # as atomic_write: the mode of a plain open()
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.",
+                               suffix=suffix or path.suffix)
+    # mkstemp creates the file 0600; give it the mode a plain open() would (0666 less umask),
+    # so that colleagues on a shared machine can read the results
+    os.chmod(tmp, 0o666 & ~_umask())
     try:
         with os.fdopen(fd, mode, **({"newline": ""} if "b" not in mode else {})) as fh:
             write_fn(fh)
@@ -78,8 +75,15 @@ def atomic_write_all(entries):
             if os.path.exists(tmp):
                 os.unlink(tmp)
         raise
-    for tmp, path in staged:
-        os.replace(tmp, path)
+    done = 0
+    try:
+        for tmp, path in staged:
+            os.replace(tmp, path)
+            done += 1
+    finally:  # a rename that failed after all (permissions): no temporary file is left
+        for tmp, _ in staged[done:]:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
 
 
 def json_safe(obj):
