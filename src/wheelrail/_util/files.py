@@ -70,18 +70,12 @@ def atomic_write_all(entries):
     try:
         for path, fn, mode in entries:
             staged.append((_stage(path, fn, mode), path))
-    except BaseException:
-        for tmp, _ in staged:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-        raise
-    done = 0
-    try:
-        for tmp, path in staged:
+        while staged:
+            tmp, path = staged[0]
             os.replace(tmp, path)
-            done += 1
-    finally:  # a rename that failed after all (permissions): no temporary file is left
-        for tmp, _ in staged[done:]:
+            staged.pop(0)
+    finally:  # a failed write, Ctrl-C or a failed rename: no temporary file is left
+        for tmp, _ in staged:
             if os.path.exists(tmp):
                 os.unlink(tmp)
 

@@ -482,8 +482,8 @@ def fit(
     res_z = lambda z: residual_fn(space.to_physical(z))  # noqa: E731
     t0 = time.perf_counter()
     if method == "lm":
-        out = _fit_lm(residual_fn, space, z0, space.free, max_steps, rtol, atol,
-                      min(patience, 20), progress, stall_rtol)
+        out = _fit_lm(residual_fn, space, z0, max_steps, rtol, atol, min(patience, 20),
+                      progress, stall_rtol)
     elif method in ("adam", "lbfgs"):
         out = _fit_optax(res_z, z0, space.free, method, max_steps, rtol, learning_rate,
                          patience, progress, grad)
@@ -536,10 +536,10 @@ def _lm_step(solver, fn, z, state, opts, tags):
     return z, state, done, result, loss
 
 
-def _fit_lm(residual_fn, space, z0, names, max_steps, rtol, atol, patience, progress,
-            stall_rtol):
+def _fit_lm(residual_fn, space, z0, max_steps, rtol, atol, patience, progress, stall_rtol):
     import optimistix as optx
 
+    names = space.free
     solver = optx.LevenbergMarquardt(rtol=rtol, atol=atol)
     fn = _ZResidual(residual_fn, tuple(space.free),
                     {k: jnp.asarray(v, dtype=float) for k, v in space.fixed.items()})
