@@ -33,7 +33,8 @@ os.environ["WHEELRAIL_CACHE_DIR"] = _cache or "off"
 # fixtures are made once; starting with the longest leaves no long file for the end.
 LONGEST_FIRST = (
     "test_adjoint.py", "test_sweep.py", "test_sensitivity.py", "test_nonlinear_stability.py",
-    "test_identification.py", "test_gradients.py", "test_turnout.py", "test_track.py",
+    "test_identification.py", "test_gradients.py", "test_continuation.py", "test_turnout.py",
+    "test_track.py",
     "test_profile_dynamics.py", "test_cli.py", "test_hertz.py", "test_install.py",
     "test_classical.py",
 )

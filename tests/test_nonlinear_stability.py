@@ -217,7 +217,8 @@ def test_stability_map_with_limit_cycles(elastic, elastic_result):
 
 def test_cli_critical_speed_writes_json_and_figure(tmp_path, capsys):
     out = tmp_path / "cs"
-    rc = cli.main(["critical-speed", "wheelset_elastic", "--v-min", "30", "--v-max", "42", "--n",
+    rc = cli.main(["critical-speed", "wheelset_elastic", "--method", "sweep", "--v-min", "30",
+                   "--v-max", "42", "--n",
                    "4", "--t-end", "12", "--tol", "1", "--out", str(out), "--quiet",
                    "--mode", "bogie"])
     assert rc == 0

@@ -106,6 +106,9 @@ from .analysis import run_sweep as run_sweep  # noqa: E402
 from .analysis import grid as grid  # noqa: E402
 from .analysis import sensitivities as sensitivities  # noqa: E402
 from .analysis import nonlinear_critical_speed as nonlinear_critical_speed  # noqa: E402
+from .analysis import continue_limit_cycles as continue_limit_cycles  # noqa: E402
+from .analysis import fold_gradient as fold_gradient  # noqa: E402
+from .analysis import periodic_orbit as periodic_orbit  # noqa: E402
 from .analysis import stability_map as stability_map  # noqa: E402
 from .analysis import hunting_metrics as hunting_metrics  # noqa: E402
 from .io import TrackFileError as TrackFileError  # noqa: E402
@@ -142,7 +145,8 @@ __all__ = [
     "ProfileGeometry", "RunArgs", "Solution", "SolveError", "TimeHistory", "TkachenkoLaw",
     "Track", "TrackElement", "TrackFileError", "Turnout", "VehicleFileError", "VehicleModel",
     "WheelContact", "build_track", "build_turnout", "bundled_vehicle", "bundled_vehicle_path",
-    "cant", "cant_deficiency", "climb_risk", "contact_tables", "critical_speed", "data_path",
+    "cant", "cant_deficiency", "climb_risk", "contact_tables", "continue_limit_cycles",
+    "critical_speed", "data_path", "fold_gradient", "periodic_orbit",
     "eigenvalues", "equilibrium", "equivalent_conicity_annex_b",
     "equivalent_conicity_annex_c", "fit", "flange_forces", "flange_sliding_velocity",
     "gauge_check", "generate_irregularity", "get_parameter", "grid", "hertz_ellipse",

@@ -5,6 +5,13 @@ Imports ``dynamics``, ``profiles``, ``contact``, ``track``, ``_util``; never ``i
 ``jobs`` or ``cli``.
 """
 
+from .continuation import Branch as Branch
+from .continuation import Fold as Fold
+from .continuation import PeriodicOrbit as PeriodicOrbit
+from .continuation import continue_limit_cycles as continue_limit_cycles
+from .continuation import fold_gradient as fold_gradient
+from .continuation import periodic_orbit as periodic_orbit
+from .continuation import refine_fold as refine_fold
 from .critical_speed import NonlinearCriticalSpeed as NonlinearCriticalSpeed
 from .critical_speed import StabilityMap as StabilityMap
 from .critical_speed import amplitude_sweep as amplitude_sweep

@@ -439,12 +439,52 @@ def linear_critical_speed(v_min: float = 1.0, v_max: float = 150.0,
                         value_fn=value)
 
 
+def nonlinear_critical_speed(v_min: float = 5.0, v_max: float = 60.0,
+                             mode: str = "bogie") -> ScalarResult:
+    """The nonlinear critical speed [m/s]: the lowest fold of the limit-cycle branch by
+    continuation from the Hopf point (:func:`wheelrail.analysis.continuation.continue_limit_cycles`;
+    the Hopf speed when it is supercritical), with its derivative by the implicit function
+    theorem on the fold (:func:`~wheelrail.analysis.continuation.fold_gradient`) or, for a
+    supercritical Hopf point, on the eigenvalue condition."""
+    from .continuation import continue_limit_cycles, fold_gradient
+
+    def _branch(model):
+        b = continue_limit_cycles(model, v_top=v_max, v_bottom=v_min, mode=mode,
+                                  beyond_fold=0.3)
+        if b.hopf_kind == "subcritical" and not b.folds:
+            raise ValueError(f"nonlinear critical speed: {b.message}")
+        return b
+
+    def grad(model, idx, vector):
+        b = _branch(model)
+        if b.hopf_kind == "supercritical":
+            vc, g, _ = critical_speed_gradient(model, idx, vector, v_min=v_min, v_max=v_max)
+            return vc, g
+        fold = min(b.folds, key=lambda f: f.speed)
+        names = [vector.table[k].name for k in idx]
+        g = fold_gradient(fold, names)
+        return fold.speed, np.array([g[n] for n in names])
+
+    def value(model):
+        return _branch(model).nonlinear_critical_speed
+
+    def fn(model, adjoint="reverse"):
+        raise TypeError("nonlinear_critical_speed is differentiated by the implicit-function "
+                        "theorem on the fold; use it through sensitivities()")
+
+    return ScalarResult("nonlinear_critical_speed", "m/s", fn,
+                        "nonlinear critical speed (lowest fold of the limit-cycle branch, "
+                        "continuation), derivative by the implicit-function theorem on the fold",
+                        gradient=grad, value_fn=value)
+
+
 #: Results known by name to the configuration file / command line (factories).
 RESULTS = {
     "max_flange_force": max_flange_force,
     "yaw_amplitude": yaw_amplitude,
     "wavelength": wavelength,
     "linear_critical_speed": linear_critical_speed,
+    "nonlinear_critical_speed": nonlinear_critical_speed,
 }
 
 
@@ -594,7 +634,8 @@ def sensitivities(model: VehicleModel, scalar_fn, names=None,
     idx = vector.select(names)
     t0 = time.perf_counter()
     if res.gradient is not None:
-        used = "ift" if res.name == "linear_critical_speed" else "eigenvalue"
+        used = ("ift" if res.name in ("linear_critical_speed", "nonlinear_critical_speed")
+                else "eigenvalue")
         value, grad = res.gradient(model, idx, vector)
     else:
         if mode == "auto":

@@ -15,12 +15,16 @@ def register(subparsers):
         cmd_critical_speed,
         "critical-speed",
         help="nonlinear critical speed (limit cycles) beside the linear one",
-        description="Decreasing-speed sweep from a large perturbation (flange contact), "
-        "vmapped over the speeds; the nonlinear critical speed is the lowest speed "
+        description="--method continuation (default): periodic orbits by shooting, "
+        "continued in speed from the Hopf point (the linear critical speed) through the "
+        "fold of the branch; the nonlinear critical speed is the lowest speed of the "
+        "branch (docs/continuation.md). --method sweep: decreasing-speed sweep from a "
+        "large perturbation (flange contact), vmapped over the speeds; the lowest speed "
         "at which a limit cycle persists (amplitude of ws1.y above the threshold and "
-        "not decaying between the last two windows), refined by bisection. Writes "
-        "DIR/critical_speed.json and DIR/bifurcation.png (amplitude against speed "
-        "with the linear critical speed); --map also DIR/stability_map.png.",
+        "not decaying between the last two windows), refined by bisection (options --n, "
+        "--t-end, --window, --kick, --threshold, --tol, --fixed-dt). Writes "
+        "DIR/critical_speed.json and DIR/bifurcation.png (amplitude against speed); --map "
+        "also DIR/stability_map.png.",
     )
     add_vehicle(p)
     p.add_argument("--out", required=True, type=output_path("--out", "folder"),
@@ -29,6 +33,11 @@ def register(subparsers):
         "lowest speed, m/s (default 10)")
     add_positive(p, "--v-max", 50.0,
         "highest speed, m/s (default 50)")
+    p.add_argument("--method", choices=("continuation", "sweep"), default="continuation",
+                   help="continuation of limit cycles (default) or the sweep of kicked runs")
+    p.add_argument("--gradient", action="store_true",
+                   help="with --method continuation: the fold speed's derivative with "
+                   "respect to every vehicle parameter, in the JSON ('gradient')")
     p.add_argument("--n", type=int, default=21, help="speeds in the sweep (>= 2, default 21)")
     add_positive(p, "--t-end", 40.0,
         "duration of each run, s (default 40)")
@@ -79,6 +88,8 @@ def cmd_critical_speed(args) -> int:
         )
     if args.fixed_dt is not None and not args.fixed_dt < args.t_end:
         raise InputError("--fixed-dt: must be smaller than --t-end")
+    if args.gradient and args.method != "continuation":
+        raise InputError("--gradient: needs --method continuation")
     model = load_vehicle(args.vehicle)
     if args.map and not isinstance(model.geometry, ConicalWheel):
         raise InputError("--map: the vehicle's geometry has no conicity (profile geometry)")
@@ -97,8 +108,11 @@ def cmd_critical_speed(args) -> int:
         fixed_dt=args.fixed_dt,
         mode=args.mode,
         with_map=args.map,
+        method=args.method,
+        gradient=args.gradient,
         progress=say,
     )
-    print(f"{model.name}: {job['result'].message}")
+    res = job["result"]
+    print(f"{model.name}: " + (res.report() if args.method == "continuation" else res.message))
     print("wrote " + ", ".join(str(p) for p in job["files"]))
     return 0

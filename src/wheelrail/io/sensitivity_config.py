@@ -5,7 +5,7 @@ r"""The sensitivity configuration file (``[sensitivity]``) and the files of a se
     [sensitivity]
     vehicle = "loco_2te116_worn"     # bundled name or path (relative to this file)
     result = "max_flange_force"      # max_flange_force | yaw_amplitude | wavelength |
-                                     # linear_critical_speed
+                                     # linear_critical_speed | nonlinear_critical_speed
     speed = "30 m/s"
     t_end = "2 s"
     settle = "0 s"                   # optional (yaw_amplitude, wavelength: half the run)
@@ -17,8 +17,9 @@ r"""The sensitivity configuration file (``[sensitivity]``) and the files of a se
     fixed_dt = "1 ms"                # optional constant step (0: adaptive)
     # temperature = 500.0            # only to smooth the peak (biased; default: hard peak)
     method = "crossings"             # wavelength only: crossings | linear
-    v_min = "1 m/s"                  # linear_critical_speed only: the search range
+    v_min = "1 m/s"                  # (non)linear_critical_speed only: the search range
     v_max = "150 m/s"
+    stability_mode = "bogie"         # nonlinear_critical_speed only: any | bogie
     top = 20                         # rows in the figure
 
 Parameter names are resolved from the vehicle's structure when the file is read, before
@@ -43,8 +44,9 @@ from .toml import read_section
 __all__ = ["SensitivityConfigError", "SENS_KEYS", "CSV_COLUMNS", "load_sensitivity_config",
            "sensitivity_csv_text", "write_sensitivity_table"]
 
-SENS_KEYS = {"vehicle", "result", "speed", "t_end", "settle", "parameters", "mode", "kick",
-             "init", "fixed_dt", "temperature", "top", "v_min", "v_max", "method"}
+SENS_KEYS = {"vehicle", "result", "stability_mode", "speed", "t_end", "settle", "parameters",
+             "mode", "kick", "init", "fixed_dt", "temperature", "top", "v_min", "v_max",
+             "method"}
 CSV_COLUMNS = ("rank", "name", "value", "unit", "derivative", "elasticity")
 _STATE_DIMENSIONS = {"y": "length", "psi": "angle", "vy": "speed", "vpsi": None, "omega": None}
 
@@ -112,10 +114,16 @@ def load_sensitivity_config(path) -> dict:
         if result != "wavelength":
             raise _E(f"{where} method: only for result = \"wavelength\"")
         method = choice(sec["method"], f"{where} method", ("crossings", "linear"), error=_E)
-    if result == "linear_critical_speed":
-        kw = {"v_min": qty("v_min", "speed", 1.0), "v_max": qty("v_max", "speed", 150.0)}
+    if "stability_mode" in sec and result != "nonlinear_critical_speed":
+        raise _E(f"{where} stability_mode: only for result = \"nonlinear_critical_speed\"")
+    if result in ("linear_critical_speed", "nonlinear_critical_speed"):
+        lo, hi = (1.0, 150.0) if result == "linear_critical_speed" else (5.0, 60.0)
+        kw = {"v_min": qty("v_min", "speed", lo), "v_max": qty("v_max", "speed", hi)}
         if not 0 < kw["v_min"] < kw["v_max"]:
             raise _E(f"{where} v_min, v_max: need 0 < v_min < v_max")
+        if result == "nonlinear_critical_speed":
+            kw["mode"] = choice(sec.get("stability_mode", "bogie"), f"{where} stability_mode",
+                                ("any", "bogie"), error=_E)
     elif method == "linear":
         kw = {"speed": speed, "method": "linear"}
     else:

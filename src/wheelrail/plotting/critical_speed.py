@@ -7,9 +7,57 @@ import math
 
 import numpy as np
 
+from ..analysis.continuation import Branch
 from ..analysis.critical_speed import NonlinearCriticalSpeed, StabilityMap
 
-__all__ = ["plot_bifurcation", "plot_stability_map"]
+__all__ = ["plot_bifurcation", "plot_branch", "plot_stability_map"]
+
+
+def plot_branch(branch: Branch, sweep: NonlinearCriticalSpeed | None = None):
+    """The limit-cycle branch by continuation: amplitude max |ws1.y| [mm] against speed
+    (stable cycles solid, unstable dashed), the Hopf point and the folds marked, and the
+    sweep method's runs over it when given."""
+    import matplotlib.pyplot as plt
+
+    from . import figures  # noqa: F401  (Agg backend)
+
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    v = np.array([o.speed for o in branch.orbits])
+    a = np.array([o.amplitude for o in branch.orbits]) * 1e3
+    st = np.array([o.stable for o in branch.orbits])
+    v = np.concatenate([[branch.hopf_speed], v])
+    a = np.concatenate([[0.0], a])
+    st = np.concatenate([[st[0] if st.size else False], st])
+    labelled = set()
+    for i in range(len(v) - 1):  # each segment styled by the stability of its end
+        stable = bool(st[i + 1])
+        lab = "stable limit cycles" if stable else "unstable limit cycles"
+        ax.plot(v[i:i + 2], a[i:i + 2], "-" if stable else "--",
+                color="tab:red" if stable else "tab:blue", lw=1.8,
+                label=None if lab in labelled else lab)
+        labelled.add(lab)
+    ax.plot([branch.hopf_speed], [0.0], "ko",
+            label=f"Hopf ({branch.hopf_kind}) {branch.hopf_speed:.3f} m/s")
+    for k, f in enumerate(branch.folds):
+        ax.plot([f.speed], [f.orbit.amplitude * 1e3], "k^",
+                label=f"fold {f.speed:.3f} m/s" if k < 3 else None)
+    if sweep is not None:
+        ax.scatter(sweep.speeds, sweep.amplitudes * 1e3, marker="o", facecolors="none",
+                   edgecolors="0.3", label="sweep runs (last window)")
+    if math.isfinite(branch.nonlinear_critical_speed):
+        ax.axvline(branch.nonlinear_critical_speed, color="tab:red", ls=":", lw=1,
+                   label=f"nonlinear critical {branch.nonlinear_critical_speed:.3f} m/s "
+                   f"({branch.nonlinear_critical_speed * 3.6:.1f} km/h)")
+    ax.set_xlabel("V, m/s")
+    top = ax.secondary_xaxis("top", functions=(lambda x: x * 3.6, lambda x: x / 3.6))
+    top.set_xlabel("V, km/h")
+    ax.set_ylabel("limit-cycle amplitude max |ws1.y|, mm")
+    ax.set_title(f"{branch.vehicle}: limit cycles by continuation from the Hopf point"
+                 + (" (bogie modes)" if branch.mode == "bogie" else ""), fontsize=10)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7, loc="best")
+    fig.tight_layout()
+    return fig
 
 
 def plot_bifurcation(result: NonlinearCriticalSpeed):
