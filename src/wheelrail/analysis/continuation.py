@@ -398,11 +398,13 @@ class Fold:
 @dataclass
 class Branch:
     """The branch of limit cycles from the Hopf point: ``orbits`` in continuation order,
-    ``hopf_speed`` (eigenvalues), ``hopf_speed_continuation`` (the limit a → 0 of the
-    branch), ``hopf_kind`` (``"subcritical"`` when the branch starts below the Hopf speed,
-    ``"supercritical"`` above), ``folds``, ``events`` (one line per fold, period doubling or
-    torus bifurcation found), ``nonlinear_critical_speed`` (the lowest speed of the branch:
-    the first fold's for a subcritical Hopf, else the Hopf speed), timings."""
+    ``hopf_speed`` (eigenvalues), ``hopf_speed_continuation`` (the Hopf point of the shooting
+    map: Floquet multipliers of the centred equilibrium), ``hopf_kind`` (``"subcritical"``
+    when the first small cycle lies below the Hopf speed, ``"supercritical"`` above),
+    ``folds``, ``events`` (one line per fold, branch point, period doubling or torus
+    bifurcation found), ``nonlinear_critical_speed`` (the lowest fold for a subcritical Hopf
+    point, else the Hopf speed; nan when a subcritical branch shows no fold), ``message`` (why
+    the continuation stopped), costs (``n_jacobians``, ``seconds``)."""
 
     orbits: list
     hopf_speed: float
