@@ -264,3 +264,28 @@ def test_cli_critical_speed_unknown_vehicle(tmp_path, capsys):
     assert cli.main(["critical-speed", "no_such_vehicle", "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("wheelrail: error: VEHICLE") and "\n" not in err
+
+
+def test_bracket_is_resolved_only_when_both_runs_have_settled(elastic_result):
+    """The bracket's two runs: a limit cycle whose envelope still changes, or a decaying run
+    still above the threshold, makes the bracket UNRESOLVED (said in the message and JSON)."""
+    res = elastic_result
+    lo, hi = res.bracket
+    runs = {float(v): (a, p, h) for v, a, p, h in zip(res.speeds, res.amplitudes,
+                                                     res.amplitudes_prev, res.persistent)}
+    a, p, h = runs[hi]
+    settled_hi = bool(h) and abs(a - p) <= N.SETTLE_TOL * a
+    a, p, h = runs[lo]
+    settled_lo = (not h) and a <= res.settings["amplitude_threshold"]
+    assert res.bracket_resolved == (settled_hi and settled_lo)
+    assert res.message.startswith("UNRESOLVED") == (not res.bracket_resolved)
+    assert res.as_dict()["bracket_resolved"] == res.bracket_resolved
+
+
+def test_unsettled_runs_are_named():
+    st = N._settings(wr.bundled_vehicle("wheelset_elastic"), 20.0, None, None, 1e-3, 0.02, None,
+                     None, 1e-6, 1e-8, 200_000, "ws1.y")
+    assert N._unsettled(30.0, 5e-3, 5e-3, True, st) == ""
+    assert "still changes" in N._unsettled(30.0, 5e-3, 4e-3, True, st)
+    assert N._unsettled(30.0, 5e-4, 9e-4, False, st) == ""
+    assert "still at 2.000 mm" in N._unsettled(30.0, 2e-3, 3e-3, False, st)

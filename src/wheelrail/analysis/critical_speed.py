@@ -30,7 +30,11 @@ Limitations (stated, not hidden): the classification of a run is by its last two
 transient that decays more slowly than ``decay_tol`` per window (close to a linear critical
 speed, or lingering near the fold of the limit-cycle branch) counts as persistent, and a
 limit cycle that needs longer than ``t_end − 2·window`` to build up from the kick counts as
-absent. Lengthen ``t_end`` / ``window`` when the bracket matters at that level.
+absent. Lengthen ``t_end`` / ``window`` when the bracket matters at that level. The result
+says whether the two runs of the final bracket had settled (``bracket_resolved``: the limit
+cycle's envelope constant to :data:`SETTLE_TOL`, the decaying run below the threshold); an
+unresolved bracket is reported as such, never as a precision. The continuation method
+(:mod:`wheelrail.analysis.continuation`) has no such limit.
 
 Stability map: :func:`stability_map` over a (speed, conicity) grid gives the largest real
 part of the oscillatory eigenvalues (linear) and the linear critical speed per conicity
@@ -248,7 +252,9 @@ class NonlinearCriticalSpeed:
     every run's last window (dominant frequency; the carbody's lateral amplitude at the pivots
     over ws1.y's: about 1 or more for a carbody mode, well below 1 for bogie hunting);
     ``mode``: "any" or "bogie" (only running-gear limit cycles and modes count);
-    ``found``/``message``; ``settings``; ``wall_s``."""
+    ``found``/``message``; ``settings``; ``wall_s``; ``bracket_resolved``: whether both runs
+    of the final bracket have settled (:data:`SETTLE_TOL`; the message starts with
+    "UNRESOLVED bracket" and says which run has not)."""
 
     speed: float
     bracket: tuple
@@ -269,12 +275,14 @@ class NonlinearCriticalSpeed:
     settings: dict = field(default_factory=dict)
     vehicle: str = ""
     wall_s: float = float("nan")
+    bracket_resolved: bool = False
 
     def as_dict(self) -> dict:
         return {
             "vehicle": self.vehicle,
             "nonlinear_critical_speed_m_s": self.speed,
             "bracket_m_s": list(self.bracket),
+            "bracket_resolved": bool(self.bracket_resolved),
             "mode": self.mode,
             "found": bool(self.found),
             "message": self.message,
@@ -292,6 +300,26 @@ class NonlinearCriticalSpeed:
             "settings": self.settings,
             "wall_s": self.wall_s,
         }
+
+
+#: A run has settled when its envelope changed by less than this fraction between the last two
+#: windows (a limit cycle), or when it decayed below the amplitude threshold.
+SETTLE_TOL = 0.005
+
+
+def _unsettled(v, a_last, a_prev, persistent, st) -> str:
+    """Why the run at speed v has not settled ('' when it has): a persistent run whose
+    envelope still grows by more than :data:`SETTLE_TOL`, or a decaying one still above the
+    amplitude threshold."""
+    if persistent:
+        if abs(a_last - a_prev) > SETTLE_TOL * a_last:
+            return (f"the run at {v:.3f} m/s counted as a limit cycle still changes "
+                    f"({a_prev * 1e3:.3f} -> {a_last * 1e3:.3f} mm)")
+        return ""
+    if a_last > st.amplitude_threshold:
+        return (f"the run at {v:.3f} m/s counted as decaying is still at "
+                f"{a_last * 1e3:.3f} mm (from {a_prev * 1e3:.3f} mm)")
+    return ""
 
 
 def _windows(speeds_dec, persistent):
@@ -355,6 +383,7 @@ def nonlinear_critical_speed(model: VehicleModel, v_max: float = 50.0, v_min: fl
         if other.any():
             body_note = ("; carbody limit cycles (not counted, mode 'bogie') at "
                          + ", ".join(f"{a:g}-{b:g}" for a, b in _windows(speeds, other)) + " m/s")
+    resolved = False
     if not pers.any():
         speed, bracket, found = float("nan"), (float(v_max), float("nan")), False
         msg = (f"no persistent limit cycle between {v_min:g} and {v_max:g} m/s "
@@ -377,8 +406,15 @@ def nonlinear_critical_speed(model: VehicleModel, v_max: float = 50.0, v_min: fl
             hi, lo = (mid, lo) if p else (hi, mid)
             n_bis += 1
         speed, bracket, found = hi, (lo, hi), True
+        runs = {r[0]: r for r in rows}
+        unsettled = [_unsettled(runs[v][0], runs[v][1], runs[v][2], runs[v][3], st)
+                     for v in (lo, hi)]
+        resolved = not any(unsettled)
         msg = (f"nonlinear critical speed {hi:.3f} m/s (bracket {lo:.3f}-{hi:.3f} m/s, "
                f"{n_bis} bisections)")
+        if not resolved:
+            msg = ("UNRESOLVED bracket: " + "; ".join(u for u in unsettled if u)
+                   + f" (lengthen t_end, or use the continuation method); {msg}")
         if len(wins) > 1:
             msg += "; persistent ranges: " + ", ".join(f"{a:g}-{b:g}" for a, b in wins) + " m/s"
     msg += body_note
@@ -403,7 +439,8 @@ def nonlinear_critical_speed(model: VehicleModel, v_max: float = 50.0, v_min: fl
         persistent=np.array([r[3] for r in rows], dtype=bool), stage=[r[4] for r in rows],
         windows=wins, linear_speed=lin_speed, linear_frequency=lin_f, linear_bracket=lin_br,
         frequencies=np.array([r[5] for r in rows]), carbody_ratios=np.array([r[6] for r in rows]),
-        mode=mode, settings=settings, vehicle=model.name, wall_s=time.perf_counter() - t0)
+        mode=mode, settings=settings, vehicle=model.name, wall_s=time.perf_counter() - t0,
+        bracket_resolved=resolved)
 
 
 # ---------------------------------------------------------------------------------------------
