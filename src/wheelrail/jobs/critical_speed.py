@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._util.errors import InputError
+from .._util.errors import InputError, SolveError
 from .._util.files import atomic_write_all, json_safe
 from ..analysis.continuation import continue_limit_cycles, fold_gradient
 from ..analysis.critical_speed import nonlinear_critical_speed, stability_map
@@ -42,8 +42,9 @@ def run_critical_speed(vehicle, out, *, v_min: float = 10.0, v_max: float = 50.0
     everything was computed and drawn.
 
     ``method="continuation"`` (default):
-    :func:`~wheelrail.analysis.continuation.continue_limit_cycles` between ``v_min`` and ``v_max`` (the sweep options are not used), and with ``gradient``
-    the fold speed's derivative with respect to every vehicle parameter
+    :func:`~wheelrail.analysis.continuation.continue_limit_cycles` between ``v_min`` and
+    ``v_max`` (the sweep options are not used), and with ``gradient`` the fold speed's
+    derivative with respect to every vehicle parameter
     (:func:`~wheelrail.analysis.continuation.fold_gradient`) in the JSON's ``gradient``.
 
     Returns ``{"result": NonlinearCriticalSpeed or Branch, "stability_map": StabilityMap or
@@ -68,8 +69,10 @@ def run_critical_speed(vehicle, out, *, v_min: float = 10.0, v_max: float = 50.0
                                    f"  {'stable' if o.stable else 'unstable'}"))
         grad = None
         if gradient:
-            if not res.folds:
-                raise InputError("gradient: the branch has no fold to differentiate")
+            if not res.folds:  # a result, not bad input: exit status 1, nothing written
+                raise SolveError("gradient: the branch has no fold to differentiate ("
+                                 f"{res.hopf_kind} Hopf point); for a supercritical one use "
+                                 "wheelrail sensitivity with result linear_critical_speed")
             grad = fold_gradient(min(res.folds, key=lambda f: f.speed))
         figures = {"bifurcation.png": plot_branch(res)}
         summary = res.as_dict(grad)
