@@ -28,7 +28,7 @@ def model():
 
 @pytest.fixture(scope="module")
 def branch(model):
-    return C.continue_limit_cycles(model, mode="any", v_top=37.2)
+    return C.continue_limit_cycles(model, mode="any", v_top=37.4)
 
 
 def _fold(branch):
@@ -95,26 +95,27 @@ def _long_run(model, speed, y0, t_end=200.0):
 
 
 def test_long_runs_agree_with_the_branch(model, branch):
-    """Independent check by brute force (adaptive Tsit5 at rtol 1e-9, 200 s): started on the
-    stable cycle at V_fold + 0.2 m/s the motion persists with the continuation's amplitude
-    and period (1 %); at V_fold - 0.2 m/s the same start decays towards the centre."""
+    """Independent check by brute force (adaptive Tsit5 at rtol 1e-9, 200 s), a bifurcation
+    diagram from long runs: started on the stable cycle at V_fold + 0.2, + 0.4, + 0.6 m/s the
+    motion persists with the continuation's amplitude and period (1 %); at V_fold - 0.2 m/s
+    the same start decays towards the centre."""
     fold = _fold(branch)
-    above = min((o for o in branch.orbits if o.stable),
-                key=lambda o: abs(o.speed - fold.speed - 0.2))
-    orb = C.periodic_orbit(model, fold.speed + 0.2, above.state, above.period,
-                           n_steps=branch.n_steps, scale=branch.shooter.scale,
-                           symmetric=branch.symmetric)
-    assert orb.stable
     iy = model.state_names().index("ws1.y")
-    ts, ys = _long_run(model, orb.speed, orb.state)
-    last = ts >= 190.0
-    amp = np.max(np.abs(ys[last, iy]))
-    assert amp == pytest.approx(orb.amplitude, rel=0.01)
-    up = np.where((ys[:-1, iy] < 0) & (ys[1:, iy] >= 0) & (ts[:-1] > 150.0))[0]
-    period = np.mean(np.diff(ts[up]))
-    assert period == pytest.approx(orb.period, rel=0.01)
+    orb = None
+    for dv in (0.6, 0.4, 0.2):
+        near = min((o for o in branch.orbits if o.stable),
+                   key=lambda o: abs(o.speed - fold.speed - dv))
+        orb = C.periodic_orbit(model, fold.speed + dv, near.state, near.period,
+                               n_steps=branch.n_steps, scale=branch.shooter.scale,
+                               symmetric=branch.symmetric)
+        assert orb.stable
+        ts, ys = _long_run(model, orb.speed, orb.state)
+        amp = np.max(np.abs(ys[ts >= 190.0, iy]))
+        assert amp == pytest.approx(orb.amplitude, rel=0.01)
+        up = np.where((ys[:-1, iy] < 0) & (ys[1:, iy] >= 0) & (ts[:-1] > 150.0))[0]
+        assert np.mean(np.diff(ts[up])) == pytest.approx(orb.period, rel=0.01)
     # below the fold (and 0.23 m/s below the Hopf point, where the centre is only weakly
-    # stable) the same start leaves the cycle and keeps shrinking
+    # stable) the cycle of V_fold + 0.2 m/s as the start decays and keeps shrinking
     ts, ys = _long_run(model, fold.speed - 0.2, orb.state)
     env = [np.max(np.abs(ys[(ts >= t0) & (ts < t0 + 10.0), iy])) for t0 in (20.0, 100.0, 190.0)]
     assert env[0] < fold.orbit.amplitude
