@@ -459,6 +459,13 @@ def nonlinear_critical_speed(v_min: float = 5.0, v_max: float = 60.0,
         b = _branch(model)
         if b.hopf_kind == "supercritical":
             vc, g, _ = critical_speed_gradient(model, idx, vector, v_min=v_min, v_max=v_max)
+            # that gradient follows the least-damped mode of all ("any"); it is the branch's
+            # only when both name the same Hopf point
+            if abs(vc - b.hopf_speed) > 1e-6 * abs(b.hopf_speed):
+                raise ValueError(f"nonlinear critical speed: the supercritical Hopf point of "
+                                 f"mode '{mode}' ({b.hopf_speed:.3f} m/s) is not the linear "
+                                 f"critical speed of every mode ({vc:.3f} m/s); its gradient "
+                                 "is not available")
             return vc, g
         fold = min(b.folds, key=lambda f: f.speed)
         names = [vector.table[k].name for k in idx]
