@@ -98,7 +98,7 @@ from .._util.errors import SolveError
 from ..dynamics.parameters import ParameterVector
 from ..dynamics.simulation import scaled_field, state_scale
 from ..dynamics.stability import critical_speed, equilibrium, jacobian
-from ..dynamics.vehicle import VehicleModel, vector_field
+from ..dynamics.vehicle import VehicleModel, jit_vector_field
 
 __all__ = [
     "Branch",
@@ -156,15 +156,6 @@ def _flow_and_jacobian(model, scale, z0, period, speed, n_steps):
 def _flow_only(model, scale, z0, period, speed, n_steps):
     """``Φ`` alone (the chord iterations' evaluation: one solve, no tangents)."""
     return _flow(model, scale, z0, period, speed, n_steps)
-
-
-#: compiled once per vehicle structure (called eagerly, each call compiled its Newton loop again)
-_equilibrium = eqx.filter_jit(equilibrium)
-
-
-@eqx.filter_jit
-def _field_at(model, speed, x):
-    return vector_field(0.0, x, model.run_args(speed))
 
 
 @eqx.filter_jit
@@ -515,7 +506,7 @@ def _hopf_start(model, mode, v_min, v_max):
     lam, vec = np.linalg.eig(np.asarray(jacobian(model, jnp.asarray(v_h))))
     osc = np.where(lam.imag > 1e-6)[0]
     i = osc[np.argmin(np.abs(lam[osc].real))]
-    return v_h, lam[i], vec[:, i], cs
+    return v_h, lam[i], vec[:, i]
 
 
 def periodic_orbit(model: VehicleModel, speed: float, state, period: float, *,
@@ -560,7 +551,7 @@ def continue_limit_cycles(model: VehicleModel, *, v_top: float = 50.0, v_bottom:
     state units and m/s); ``beyond_fold`` [m/s]: stop once the branch is stable and that far
     above its lowest fold. See the module docstring for the method."""
     t_start = time.perf_counter()
-    v_h, lam, vec, cs = _hopf_start(model, mode, *v_search)
+    v_h, lam, vec = _hopf_start(model, mode, *v_search)
     if not v_bottom < v_h < v_top:
         raise SolveError(f"the Hopf point ({v_h:.3f} m/s) lies outside the speed range "
                          f"[{v_bottom:g}, {v_top:g}] m/s of the continuation")
@@ -573,7 +564,7 @@ def continue_limit_cycles(model: VehicleModel, *, v_top: float = 50.0, v_bottom:
     scale = state_scale(model, v_h)
     sh = _Shooter(model, scale, n_steps, tol, 12, v_unit, half=symmetric)
     s = np.asarray(scale)
-    z_eq = np.asarray(_equilibrium(model, jnp.asarray(v_h))) / s
+    z_eq = np.asarray(equilibrium(model, jnp.asarray(v_h))) / s
     zv = vec / s
     # phase θ: Re(zv e^{iθ})[k] = 0 with the wheelset moving to the left (positive z[j])
     theta = math.atan2(zv[sh.k].real, zv[sh.k].imag)
@@ -629,13 +620,13 @@ def continue_limit_cycles(model: VehicleModel, *, v_top: float = 50.0, v_bottom:
         orbits.append(orb)
         if progress is not None:
             progress(orb)
-        if t[-1] * t_new[-1] < 0:  # the speed turned: a fold between w and w_new
+        turned = t[-1] * t_new[-1] < 0
+        if turned:  # the speed turned: a fold between w and w_new
             fold = locate_fold(sh, w, w_new)
             folds.append(fold)
             events.append(f"fold (saddle-node of cycles) at {fold.speed:.4f} m/s, amplitude "
                           f"{fold.orbit.amplitude * 1e3:.2f} mm")
         ev = _crossing(orbits[-2].multipliers, orb.multipliers)
-        turned = t[-1] * t_new[-1] < 0
         if ev == "fold" and not turned:
             events.append(f"branch point (a multiplier crosses +1 without a fold) between "
                           f"{orbits[-2].speed:.4f} and {orb.speed:.4f} m/s")
@@ -670,14 +661,15 @@ def is_symmetric(model: VehicleModel, speed: float, rtol: float = 1e-9) -> bool:
     nq = model.n_q
     sym = np.concatenate([-np.ones(2 * nq), np.ones(model.n_wheelsets)])
     speed = jnp.asarray(speed, dtype=float)
-    x_eq = np.asarray(_equilibrium(model, speed))
+    field, args = jit_vector_field(), model.run_args(speed)
+    x_eq = np.asarray(equilibrium(model, speed))
     rng = np.random.default_rng(13)
     scale = np.asarray(state_scale(model, speed))
     for amp in (0.05, 0.5):
         x = x_eq + amp * scale * np.concatenate([rng.standard_normal(2 * nq),
                                                  0.01 * rng.standard_normal(model.n_wheelsets)])
-        a = np.asarray(_field_at(model, speed, jnp.asarray(sym * x)))
-        b = sym * np.asarray(_field_at(model, speed, jnp.asarray(x)))
+        a = np.asarray(field(0.0, jnp.asarray(sym * x), args))
+        b = sym * np.asarray(field(0.0, jnp.asarray(x), args))
         if not np.all(np.abs(a - b) <= rtol * (np.abs(b) + scale)):
             return False
     return True
@@ -693,7 +685,7 @@ def _map_hopf(sh: _Shooter, model, v_h: float, t_h: float, max_iter: int = 12) -
     sh = sh.like(half=False)  # the plain flow map (the same compiled programs)
 
     def growth(v):
-        z_eq = np.asarray(_equilibrium(model, jnp.asarray(v))) / np.asarray(sh.scale)
+        z_eq = np.asarray(equilibrium(model, jnp.asarray(v))) / np.asarray(sh.scale)
         _, _, mono = sh.evaluate(sh.join(z_eq, quarter, v))
         mu = np.linalg.eigvals(mono)
         lam = np.log(np.abs(mu) + 1e-300) + 1j * np.angle(mu)  # fast modes may underflow

@@ -24,7 +24,7 @@ __all__ = ["BOGIE_MODE_RATIO", "CriticalSpeed", "carbody_ratio", "critical_speed
            "oscillatory_growth"]
 
 
-def equilibrium(model: VehicleModel, speed, iterations: int = 8):
+def _equilibrium(model: VehicleModel, speed, iterations: int = 8):
     """Centred equilibrium state at ``speed``: q = q̇ = 0, spins from Newton's method on the
     spin equations (they are decoupled per wheelset at the centre)."""
     speed = jnp.asarray(speed, dtype=float)
@@ -45,12 +45,17 @@ def equilibrium(model: VehicleModel, speed, iterations: int = 8):
     return y.at[2 * nq :].set(omega)
 
 
+#: :func:`_equilibrium` compiled once per vehicle structure: called eagerly, its Newton loop
+#: was compiled again at every call (1.5 s each on the locomotive)
+equilibrium = eqx.filter_jit(_equilibrium)
+
+
 @eqx.filter_jit
 def jacobian(model: VehicleModel, speed):
     """Jacobian ``∂f/∂y`` of the vector field at the centred equilibrium (``jax.jacfwd``);
     compiled once per vehicle structure."""
     speed = jnp.asarray(speed, dtype=float)
-    y_eq = equilibrium(model, speed)
+    y_eq = _equilibrium(model, speed)
     args = model.run_args(speed)
     return jax.jacfwd(lambda y: vector_field(0.0, y, args))(y_eq)
 

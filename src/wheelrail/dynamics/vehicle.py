@@ -406,6 +406,10 @@ def vector_field(t, y, args: RunArgs):
     return args.model.rhs(args.asm, args.speed, y, trk)
 
 
+_JIT_FIELD = jax.jit(vector_field)
+
+
 def jit_vector_field():
-    """A jitted :func:`vector_field` (compiled once per vehicle structure)."""
-    return jax.jit(vector_field)
+    """The jitted :func:`vector_field`, one for the process (compiled once per vehicle
+    structure, whoever asks for it)."""
+    return _JIT_FIELD
