@@ -3,6 +3,8 @@ around, a property test of the discrete adjoint on a toy ODE (run lengths, save 
 off the step grid, checkpoint counts, vmapped batches, traced save grids, adaptive steps), and
 the worn locomotive against forward mode and central differences."""
 
+import functools
+
 import diffrax
 import equinox as eqx
 import jax
@@ -69,19 +71,26 @@ def _rca_row(i, checkpoints=128):
     return rev, jnp.sum(fwd)
 
 
+@functools.cache
+def _rca_rows():
+    """Rows 239 (the one that loses its cotangent) and 238 (a neighbour), computed once for
+    both tests below (one compiled program)."""
+    return jax.tree.map(float, jax.jit(lambda: (_rca_row(239), _rca_row(238)))())
+
+
 @pytest.mark.xfail(strict=True, reason=(
     "upstream defect (diffrax 0.7.2 / equinox 0.13.8, docs/adjoint.md): "
     "RecursiveCheckpointAdjoint drops the cotangent of ys[239]. If this XPASSES, upstream "
     "changed: re-evaluate wheelrail.dynamics.adjoint and docs/adjoint.md."))
 def test_upstream_recursive_checkpoint_gradient_is_correct():
-    rev, fwd = (float(x) for x in jax.jit(lambda: _rca_row(239))())
+    rev, fwd = _rca_rows()[0]
     np.testing.assert_allclose(rev, fwd, rtol=1e-9)
 
 
 def test_upstream_defect_signature():
     """Today's signature: the gradient of ys[239] is exactly 0 in reverse mode, not in forward
     mode, while the neighbouring row is right (skips once the defect is gone)."""
-    (rev, fwd), (rev2, fwd2) = jax.tree.map(float, jax.jit(lambda: (_rca_row(239), _rca_row(238)))())
+    (rev, fwd), (rev2, fwd2) = _rca_rows()
     if np.isclose(rev, fwd, rtol=1e-9):
         pytest.skip("the upstream defect no longer reproduces (see the xfail test)")
     assert rev == 0.0 and fwd != 0.0
@@ -172,50 +181,69 @@ def loco():
     return bundled_vehicle("loco_2te116_worn")
 
 
-def _loco_loss(model, t_end):
-    """Mean square lateral displacement of wheelset 1 plus the mean flange force of wheel 2,
-    constant 1 ms steps, saves every 10 ms (on the step grid), as a function of
-    (f0, V, primary k_y relative to its file value)."""
-    ts = jnp.linspace(0.0, t_end, round(t_end * 100) + 1)
-    iy = model.state_names().index("ws1.y")
-    ky0 = model.primary.k_y
+# Both run lengths save 501 times on the 1 ms step grid (every 6 ms over 3 s, every 16 ms over
+# 8 s) with one static step bound, so that the save grid is an argument and one compiled
+# value, reverse and forward program serves both (the parameters are arguments too).
+N_SAVE = 501
+MAX_STEPS = 8010
 
-    def loss(p, adjoint="reverse"):
-        f0, v, ky = p
-        m = eqx.tree_at(lambda m: (m.flange.f0, m.primary.k_y), model, (f0, ky0 * ky))
+
+def _loco_loss(model):
+    """Mean square lateral displacement of wheelset 1 plus the mean flange force of wheel 2,
+    constant 1 ms steps, saved on the step grid ``ts``, as a function of (f0, V, and the primary
+    k_y and the creep law's Ψ0 relative to their file values)."""
+    iy = model.state_names().index("ws1.y")
+    ky0, psi00 = model.primary.k_y, model.creep.psi0
+
+    def loss(p, ts, adjoint="reverse"):
+        f0, v, ky, psi0 = p
+        m = eqx.tree_at(lambda m: (m.flange.f0, m.primary.k_y, m.creep.psi0), model,
+                        (f0, ky0 * ky, psi00 * psi0))
         raw = solve(m, v, m.initial_state(v, **KICK), ts, solver="tsit5", adjoint=adjoint,
-                    fixed_dt=1e-3, max_steps=int(t_end * 1000) + 10)
+                    fixed_dt=1e-3, max_steps=MAX_STEPS)
         con = m.contact(m.assemble(), v, raw.ys)
         return jnp.mean(raw.ys[:, iy] ** 2) * 1e4 + jnp.mean(con.N2[:, 0, 1]) * 1e-4
 
     return loss
 
 
-# Central-difference steps (relative): the loss is only C1 in V at the 1e-5 scale (creep and
-# flange-onset regularisations), and f0, k_y derivatives are small against the loss, so V gets
-# a small step and f0, k_y a larger one (both measured to give FD errors below 4e-7 here).
-FD_REL = (1e-5, 3e-7, 1e-5)
+@pytest.fixture(scope="module")
+def loco_programs(loco):
+    """The loss, its reverse-mode gradient and its forward-mode Jacobian, each jitted once."""
+    loss = _loco_loss(loco)
+    return (jax.jit(loss), jax.jit(jax.grad(loss)),
+            jax.jit(jax.jacfwd(lambda p, ts: loss(p, ts, "forward"))))
+
+
+# Central-difference steps (relative), from a step study at the six points of the test (CD
+# against forward mode at 3e-6 ... 1e-4 of each value): the loss's f0 dependence carries noise
+# at the 1e-6 level for steps below 3e-5, so f0 gets 1e-4 (errors <= 5.0e-7); V is only C1 at
+# the 1e-5 scale (creep regularisation), so it gets 1e-7 (<= 8.6e-8); k_y 1e-5 (<= 8.7e-9),
+# Ψ0 1e-6 (<= 1.2e-8).
+FD_REL = (1e-4, 1e-7, 1e-5, 1e-6)
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("t_end", [3.0, 8.0])
-def test_locomotive_reverse_and_forward_match_central_differences(loco, t_end):
+def test_locomotive_reverse_and_forward_match_central_differences(loco_programs, t_end):
     """Issue 12's acceptance check: three seeded random points (f0, V in 25-35 m/s, primary
-    k_y), save grid on the step grid; reverse and forward mode vs central differences, 1e-6."""
-    loss = _loco_loss(loco, t_end)
-    f = jax.jit(loss)
-    g_rev = jax.jit(jax.grad(loss))
-    g_fwd = jax.jit(jax.jacfwd(lambda p: loss(p, "forward")))
-    rng = np.random.default_rng(12)
+    k_y; the creep law's Ψ0 too, drawn from its own generator so that the three points in
+    (f0, V, k_y) stay those of issue 12), save grid on the step grid; reverse and forward mode
+    vs central differences, 1e-6."""
+    f, g_rev, g_fwd = loco_programs
+    ts = jnp.linspace(0.0, t_end, N_SAVE)
+    assert np.allclose(np.asarray(ts) * 1000, np.round(np.asarray(ts) * 1000), atol=1e-9)
+    rng, rng_creep = np.random.default_rng(12), np.random.default_rng(13)
     for _ in range(3):
-        p = jnp.array([rng.uniform(0.2, 0.35), rng.uniform(25.0, 35.0), rng.uniform(0.8, 1.2)])
+        p = jnp.array([rng.uniform(0.2, 0.35), rng.uniform(25.0, 35.0), rng.uniform(0.8, 1.2),
+                       rng_creep.uniform(0.8, 1.2)])
         fd = []
-        for i in range(3):
+        for i in range(p.size):
             h = FD_REL[i] * abs(float(p[i]))
-            e = jnp.zeros(3).at[i].set(h)
-            fd.append((f(p + e) - f(p - e)) / (2 * h))
+            e = jnp.zeros(p.size).at[i].set(h)
+            fd.append((f(p + e, ts) - f(p - e, ts)) / (2 * h))
         fd = np.asarray(fd)
-        rev, fwd = np.asarray(g_rev(p)), np.asarray(g_fwd(p))
+        rev, fwd = np.asarray(g_rev(p, ts)), np.asarray(g_fwd(p, ts))
         np.testing.assert_allclose(rev, fd, rtol=1e-6)
         np.testing.assert_allclose(fwd, fd, rtol=1e-6)
         np.testing.assert_allclose(rev, fwd, rtol=1e-8)

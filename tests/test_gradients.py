@@ -23,7 +23,7 @@ def loco():
 
 def _loss_factory(model, t_end=5.0, n=251, **solve_kw):
     """Mean square lateral displacement of wheelset 1 plus the mean flange force of wheel 2
-    over a 5 s run at 30 m/s with flange contact, as a function of (Ψ0, f0, a_x, V)."""
+    over a run with flange contact, as a function of (Ψ0, f0, a_x, V)."""
     ts = jnp.linspace(0.0, t_end, n)
     iy = model.state_names().index("ws1.y")
 
@@ -48,27 +48,11 @@ def _central_fd(f, p, rel=1e-6):
 
 
 @pytest.mark.slow
-def test_gradient_5s_locomotive_matches_finite_differences(loco):
-    """jax.grad (reverse) and jax.jacfwd (forward) through a 5 s solve vs central FD, 1e-5."""
-    loss = _loss_factory(loco, fixed_dt=1e-3, max_steps=6000)
-    p0 = jnp.array([0.25, 0.25, 1.125, 30.0])
-    f = jax.jit(loss)
-    assert float(jnp.max(jnp.abs(jnp.asarray(f(p0))))) > 0
-    g_rev = np.asarray(jax.jit(jax.grad(loss))(p0))
-    g_fwd = np.asarray(jax.jit(jax.jacfwd(lambda p: loss(p, "forward")))(p0))
-    fd = _central_fd(f, p0)
-    assert np.all(np.isfinite(g_rev)) and np.all(np.abs(fd) > 0)
-    np.testing.assert_allclose(g_rev, fd, rtol=1e-5)
-    np.testing.assert_allclose(g_fwd, fd, rtol=1e-5)
-    np.testing.assert_allclose(g_rev, g_fwd, rtol=1e-9)
-
-
-@pytest.mark.slow
 def test_gradient_adaptive_solve_matches_finite_differences(loco):
     """Adaptive controller: AD differentiates the accepted step sequence as frozen, while FD
-    also sees the steps move, so the two differ by about the solver's error, not by 1e-5.
+    also sees the steps move, so the two differ by about the solver's error, not by 1e-6.
     At rtol 1e-10 (FD step 1e-4 relative, above the step-size noise) they agree to 0.5 %;
-    the exact 1e-5 check is the constant-step test above."""
+    the exact 1e-6 check of constant-step solves is in tests/test_adjoint.py."""
     loss = _loss_factory(loco, t_end=4.0, n=201, rtol=1e-10, atol=1e-12, max_steps=50_000)
     p0 = jnp.array([0.25, 0.25, 1.125, 30.0])
     g = np.asarray(jax.jit(jax.grad(loss))(p0))
