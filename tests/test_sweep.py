@@ -333,6 +333,21 @@ def test_vmapped_sweep_equals_single_runs_constant_step(ws):
             "max_N2": np.max(np.asarray(con.N2)[sel]),
             "max_Y_over_Q": np.max(yq[sel]),
         }
+        # wear numbers (docs/wear_number.md): tread creep work and flange sliding work per
+        # metre; both dissipate (>= 0); in the flange, Coulomb: |S2| = f0 N2 where it slides
+        c = {k: np.asarray(getattr(con, k)) for k in ("Sx1", "Sy1", "eps_x", "eps_y", "N2",
+                                                      "Sx2", "Ss2", "v_slide")}
+        t1 = -(c["Sx1"] * c["eps_x"] + c["Sy1"] * c["eps_y"])
+        s2 = np.hypot(c["Sx2"], c["Ss2"])
+        t2 = np.where(c["N2"] > 0, s2 * c["v_slide"] / v, 0.0)
+        assert np.all(t1 >= 0.0) and np.all(t2 >= 0.0)
+        slides = (c["N2"] > 100.0) & (c["v_slide"] > 0.05)
+        assert slides.any()
+        np.testing.assert_allclose(s2[slides], pts["flange.f0"][i] * c["N2"][slides], rtol=0.02)
+        tg = (t1 + t2)[sel]
+        expect["max_Tgamma"] = np.max(tg)
+        expect["wear_index"] = np.mean(np.sum(tg, axis=(-2, -1)))
+        assert set(expect) == set(sw.METRICS)
         for k, val in expect.items():
             got = res.table[k][i]
             if np.isnan(val):

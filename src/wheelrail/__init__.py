@@ -53,6 +53,7 @@ from .contact import flange_sliding_velocity as flange_sliding_velocity  # noqa:
 from .contact import tkachenko_k as tkachenko_k  # noqa: E402
 from .contact import tread_creepages as tread_creepages  # noqa: E402
 from .contact import wheelset_contact as wheelset_contact  # noqa: E402
+from .contact import wear_numbers as wear_numbers  # noqa: E402
 from .contact import AbstractCreepLaw as AbstractCreepLaw  # noqa: E402
 from .contact import AbstractContactGeometry as AbstractContactGeometry  # noqa: E402
 from .track import Irregularity as Irregularity  # noqa: E402
@@ -159,6 +160,7 @@ __all__ = [
     "run_limit_state", "run_sweep",
     "sensitivities", "set_parameter", "simulate", "solution_columns", "solve",
     "stability_map", "straight_track", "tkachenko_k", "total_reaction", "tread_creepages",
-    "vector_field", "vehicle_from_dict", "wheelset_contact", "with_parameters", "worn_wheel",
+    "vector_field", "vehicle_from_dict", "wear_numbers", "wheelset_contact", "with_parameters",
+    "worn_wheel",
     "write_csv", "y_over_q_from_contact", "RangeWarning", "range_checks",
 ]

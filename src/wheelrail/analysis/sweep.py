@@ -97,6 +97,10 @@ METRICS = {
     "max_N2": "largest flange normal force of any wheel in the window [N]",
     "max_Y_over_Q": "largest derailment quotient -s*Y/Q (static Q) of any wheel in the "
                     "window [-]",
+    "max_Tgamma": "largest wear number Tgamma (tread + flange, wheelrail.contact.wear) of any "
+                  "wheel in the window [J/m]",
+    "wear_index": "mean over the window of Tgamma summed over every wheel: the energy "
+                  "dissipated in the contacts per metre run [J/m]",
 }
 DEFAULT_METRICS = ("max_abs_y1", "hunting_amplitude", "period", "max_N2", "max_Y_over_Q")
 _NUMPY_METRICS = ("period", "wavelength")  # from the saved ws1.y, after the chunk
@@ -246,6 +250,7 @@ class _Spec:
     def batch_fn(self):
         from .limit_states import limit_criteria, limit_state_times, reduce_times
         from .safety import wheel_y_over_q
+        from ..contact.wear import wear_numbers
         from ..dynamics.simulation import postprocess, solve
 
         dyn0, static = eqx.partition(self.model, eqx.is_array)
@@ -277,6 +282,13 @@ class _Spec:
             if "max_Y_over_Q" in metrics:
                 yq = wheel_y_over_q(con.Y[i0:], model.wheelsets.wheel_load[:, None])
                 out["max_Y_over_Q"] = jnp.max(yq)
+            if "max_Tgamma" in metrics or "wear_index" in metrics:
+                t1, t2 = wear_numbers(con, speed)
+                tg = (t1 + t2)[i0:]
+                if "max_Tgamma" in metrics:
+                    out["max_Tgamma"] = jnp.max(tg)
+                if "wear_index" in metrics:
+                    out["wear_index"] = jnp.mean(jnp.sum(tg, axis=(-2, -1)))
             out = {k: jnp.where(ok, v, nan) for k, v in out.items()}
             # limit states over the whole run (wheelrail.analysis.limit_states)
             crit = limit_criteria(model)

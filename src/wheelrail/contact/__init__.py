@@ -6,6 +6,7 @@
 * :mod:`.geometry` — the conical wheel with a flange (contact geometry);
 * :mod:`.hertz` — Hertz ellipse and Kalker's linear creep coefficients;
 * :mod:`.polach` — Polach's (2005) creep-force law;
+* :mod:`.wear` — the wear number Tγ (frictional power per metre rolled) of tread and flange;
 * :mod:`.smooth` — the smooth |x|, sign and onset ramps that keep gradients finite.
 
 Imports only ``wheelrail._util``.
@@ -41,3 +42,6 @@ from .polach import POLACH_DRY as POLACH_DRY
 from .polach import POLACH_WET as POLACH_WET
 from .polach import PolachLaw as PolachLaw
 from .polach import adhesion_curve as adhesion_curve
+from .wear import creep_wear_number as creep_wear_number
+from .wear import sliding_wear_number as sliding_wear_number
+from .wear import wear_numbers as wear_numbers
