@@ -26,6 +26,7 @@ import pytest
 
 import wheelrail as wr
 from wheelrail.analysis import sweep as sw
+from wheelrail.analysis.metrics import oscillation_regime
 from wheelrail.dynamics import parameters as P
 from wheelrail import InputError
 from wheelrail.cli import build_parser
@@ -327,7 +328,8 @@ def test_vmapped_sweep_equals_single_runs_constant_step(ws):
         yq = np.asarray(-wr.contact.geometry.SIDE * con.Y / Q)
         expect = {
             "max_abs_y1": np.max(np.abs(y1)),
-            "hunting_amplitude": np.max(np.abs(y1[sel])),
+            "hunting_amplitude": (np.max(np.abs(y1[sel])) if res.table["regime"][i] ==
+                                  "limit cycle" else np.nan),
             "period": period, "wavelength": v * period,
             "max_abs_psi": np.max(np.abs(np.asarray(pw)[sel])),
             "max_N2": np.max(np.asarray(con.N2)[sel]),
@@ -358,6 +360,34 @@ def test_vmapped_sweep_equals_single_runs_constant_step(ws):
     assert np.isfinite(res.table["period"]).any()
 
 
+def test_oscillation_regime_from_the_envelope():
+    """The regime column's rule (wheelrail.analysis.metrics.oscillation_regime) on signals of
+    known envelope: 2 Hz, window t >= 1 s of 0-5 s."""
+    t = np.linspace(0.0, 5.0, 1001)
+    wave = np.sin(2 * np.pi * 2.0 * t)
+    regime = lambda s: oscillation_regime(t, s, 1.0)  # noqa: E731
+    assert regime(0.008 * wave) == "limit cycle"
+    assert regime(0.008 * np.exp(-0.3 * t) * wave) == "decaying"
+    assert regime(0.001 * np.exp(+0.3 * t) * wave) == "growing"
+    assert regime(0.008 * (1 + 0.005 * t) * wave) == "limit cycle"  # within 2 %
+    assert regime(5e-5 * wave) == "at rest"
+    assert regime(np.where(t > 3, np.nan, wave)) == ""
+
+
+def test_hunting_amplitude_only_for_limit_cycles(ws):
+    """Issue 16: below the elastic wheelset's critical speed the 8 mm start decays, and is no
+    hunting amplitude (NaN, regime "decaying"); above it (and at 36 m/s, past the subcritical
+    fold at 36.61 m/s) the run settles on its limit cycle, whose amplitude is reported."""
+    res = sw.run_sweep(ws, sw.grid(speed=[20.0, 30.0, 36.0, 45.0, 60.0]), 3.0, dt=1e-3,
+                       progress=False, init={"ws1.y": 0.008})
+    tab = res.table
+    assert list(tab["regime"]) == ["decaying", "decaying", "limit cycle", "limit cycle",
+                                   "limit cycle"]
+    assert np.isnan(tab["hunting_amplitude"][:2]).all()
+    assert np.all((tab["hunting_amplitude"][2:] > 0.005) & (tab["hunting_amplitude"][2:] < 0.009))
+    assert np.all(tab["max_abs_y1"][:2] >= 0.008)  # the start, still in max_abs_y1
+
+
 # -------------------------------------------------------------------------------- chunking
 
 def test_chunking_gives_the_same_table(ws, base_points, whole):
@@ -373,7 +403,7 @@ def test_chunking_gives_the_same_table(ws, base_points, whole):
 def test_histories_and_table_columns(whole, base_points):
     tab = whole.table
     assert list(tab) == ["speed", "flange.f0", *sw.DEFAULT_METRICS, "success", "message",
-                         "steps", "status", "t_limit_s"]
+                         "steps", "status", "t_limit_s", "regime"]
     assert whole.histories["ws1.y"].shape == (7, whole.histories["t"].size)
     np.testing.assert_array_equal(tab["speed"], base_points["speed"])
     h = whole.histories["ws1.y"]

@@ -89,7 +89,8 @@ __all__ = [
 #: Metrics a sweep can compute (name: meaning, unit). "Window" is ``t >= settle``.
 METRICS = {
     "max_abs_y1": "largest |ws1.y| over the whole run (transient included) [m]",
-    "hunting_amplitude": "largest |ws1.y| in the window t >= settle [m]",
+    "hunting_amplitude": "largest |ws1.y| in the window t >= settle when the run is a limit "
+                         "cycle there (column regime), nan otherwise [m]",
     "period": "period of ws1.y from its upward zero crossings in the window [s] "
               "(nan with fewer than 3 crossings)",
     "wavelength": "speed x period [m]",
@@ -306,7 +307,7 @@ class _Spec:
         message, steps, status, t_limit_s, and the period from the saved ws1.y; plus ``_ws1_y``
         with histories."""
         from .limit_states import first_limit_state
-        from .metrics import hunting_metrics
+        from .metrics import hunting_metrics, oscillation_regime
         from ..dynamics.simulation import result_message
 
         mets, y1, result, steps, ok, (lim, crit) = jax.device_get(out)
@@ -319,6 +320,14 @@ class _Spec:
             for i in np.nonzero(ok)[0]:
                 per[i] = hunting_metrics(self.ts, y1[i], self.settle)["period"]
             cols["period"] = per
+        # the regime of ws1.y in the window; a hunting amplitude only for a limit cycle (a
+        # decaying start is not hunting, a growing run has no amplitude yet)
+        regime = np.asarray([oscillation_regime(self.ts, y1[i], self.settle) if ok[i] else ""
+                             for i in range(n_real)], dtype=object)
+        cols["regime"] = regime
+        if "hunting_amplitude" in cols:
+            cols["hunting_amplitude"] = np.where(regime == "limit cycle",
+                                                 cols["hunting_amplitude"], np.nan)
         msgs, status, t_lim = [], [], np.full(n_real, np.nan)
         for i, (c, good) in enumerate(zip(result, ok)):
             if good:
@@ -441,7 +450,9 @@ class SweepResult:
     0.325 s (…)"``, or diffrax's reason), ``steps`` (accepted solver steps), ``status``
     (``success``, ``derailed``, ``flange_climb``, ``wheel_lift`` or ``failed``) and
     ``t_limit_s`` (the time the limit state was reached [s], NaN without one;
-    :mod:`wheelrail.analysis.limit_states`). ``histories`` (with
+    :mod:`wheelrail.analysis.limit_states`), ``regime`` (ws1.y in the window t >= settle:
+    ``limit cycle``, ``decaying``, ``growing``, ``at rest``, or empty for a failed run;
+    :func:`wheelrail.analysis.metrics.oscillation_regime`). ``histories`` (with
     ``keep_histories=True``): ``{"t": (n_save,), "ws1.y": (n_points, n_save)}`` (NaN rows for
     failed runs). ``axes``: the parameter names in axis order; ``info``: chunking, devices,
     timings [s] (``compile_s``, ``run_s``, ``wall_s``) and step counts; ``units``: the SI unit
@@ -846,6 +857,7 @@ def execute_sweep(plan: SweepPlan, t_wall: float | None = None) -> SweepResult:
     table["steps"] = merged["steps"]
     table["status"] = merged["status"]
     table["t_limit_s"] = merged["t_limit_s"]
+    table["regime"] = merged["regime"]
     histories = None
     if plan.spec.keep_histories:
         histories = {"t": plan.spec.ts.copy(), "ws1.y": merged["_ws1_y"]}

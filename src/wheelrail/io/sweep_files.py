@@ -14,10 +14,18 @@ import numpy as np
 
 from .._util.files import atomic_write, atomic_write_all, json_safe
 from ..analysis.limit_states import LIMIT_STATE_CRITERIA
+from ..analysis.metrics import REGIME_REST, REGIME_TOL
 from ..analysis.sweep import METRICS, SweepResult
 
 __all__ = ["sweep_csv_text", "sweep_document", "sweep_json_text", "sweep_histories_bytes",
            "write_sweep_csv", "write_sweep_json", "write_sweep_files"]
+
+
+#: what the ``regime`` column means (in ``sweep.json``)
+REGIME_DOC = (f"ws1.y in the window t >= settle, from the largest |ws1.y| a1, a2 in its two "
+              f"halves: 'at rest' (a2 < {REGIME_REST * 1e3:g} mm), 'growing' (a2 > a1 (1 + "
+              f"{REGIME_TOL:g})), 'decaying' (a2 < a1 (1 - {REGIME_TOL:g})), else 'limit cycle'; "
+              f"empty for a failed run. hunting_amplitude is given for limit cycles only.")
 
 
 def _csv_cell(v):
@@ -47,7 +55,8 @@ def sweep_document(result: SweepResult, extra: dict | None = None) -> dict:
     doc = {"n_points": result.n_points, "n_failed": result.n_failed,
            "n_limit_states": result.n_limit_states, "axes": list(result.axes),
            "metrics": {m: METRICS[m] for m in result.metrics},
-           "limit_states": dict(LIMIT_STATE_CRITERIA), "info": result.info}
+           "limit_states": dict(LIMIT_STATE_CRITERIA), "regime": REGIME_DOC,
+           "info": result.info}
     if extra:
         doc.update(extra)
     doc["columns"] = result.columns()
