@@ -371,21 +371,25 @@ def test_oscillation_regime_from_the_envelope():
     assert regime(0.001 * np.exp(+0.3 * t) * wave) == "growing"
     assert regime(0.008 * (1 + 0.005 * t) * wave) == "limit cycle"  # within 2 %
     assert regime(5e-5 * wave) == "at rest"
+    assert regime(0.007 + 5e-5 * wave) == "offset"  # resting against the flange
+    assert regime(0.007 + 2e-4 * t) == "undetermined"  # a drift: no 3 crossings of the mean
+    assert regime(0.008 * np.sin(2 * np.pi * 0.3 * t)) == "undetermined"  # 1.2 cycles
     assert regime(np.where(t > 3, np.nan, wave)) == ""
 
 
 def test_hunting_amplitude_only_for_limit_cycles(ws):
-    """Issue 16: below the elastic wheelset's critical speed the 8 mm start decays, and is no
-    hunting amplitude (NaN, regime "decaying"); above it (and at 36 m/s, past the subcritical
-    fold at 36.61 m/s) the run settles on its limit cycle, whose amplitude is reported."""
-    res = sw.run_sweep(ws, sw.grid(speed=[20.0, 30.0, 36.0, 45.0, 60.0]), 3.0, dt=1e-3,
-                       progress=False, init={"ws1.y": 0.008})
+    """Issue 16: below the elastic wheelset's fold (36.61 m/s, its limit cycles by continuation,
+    tests/test_continuation.py) the 8 mm start decays, and is no hunting amplitude (NaN, regime
+    "decaying"; at 36 m/s slowly: 10 s runs, the window from 2 s); above its critical speed
+    (36.64 m/s) the run settles on its flange-limited cycle, whose amplitude is reported."""
+    res = sw.run_sweep(ws, sw.grid(speed=[20.0, 30.0, 36.0, 45.0, 60.0]), 10.0, dt=1e-3,
+                       settle=2.0, progress=False, init={"ws1.y": 0.008})
     tab = res.table
-    assert list(tab["regime"]) == ["decaying", "decaying", "limit cycle", "limit cycle",
+    assert list(tab["regime"]) == ["decaying", "decaying", "decaying", "limit cycle",
                                    "limit cycle"]
-    assert np.isnan(tab["hunting_amplitude"][:2]).all()
-    assert np.all((tab["hunting_amplitude"][2:] > 0.005) & (tab["hunting_amplitude"][2:] < 0.009))
-    assert np.all(tab["max_abs_y1"][:2] >= 0.008)  # the start, still in max_abs_y1
+    assert np.isnan(tab["hunting_amplitude"][:3]).all()
+    assert np.all((tab["hunting_amplitude"][3:] > 0.006) & (tab["hunting_amplitude"][3:] < 0.009))
+    assert np.all(tab["max_abs_y1"][:3] >= 0.008)  # the start, still in max_abs_y1
 
 
 # -------------------------------------------------------------------------------- chunking

@@ -32,19 +32,27 @@ def hunting_metrics(t, signal, t_from: float) -> dict:
 
 def oscillation_regime(t, signal, t_from: float, rest: float = REGIME_REST,
                        tol: float = REGIME_TOL) -> str:
-    """The regime of ``signal`` after ``t_from``, from its envelope: the largest |signal| in
-    the first and in the second half of the window, a1 and a2. ``"at rest"`` when a2 < ``rest``;
-    ``"growing"`` when a2 > a1 (1 + ``tol``); ``"decaying"`` when a2 < a1 (1 − ``tol``);
-    otherwise ``"limit cycle"`` (a settled oscillation); ``""`` when the window holds fewer
+    """The regime of ``signal`` after ``t_from``, from the envelope of its oscillation about
+    the window mean m: the largest |signal − m| in the first and in the second half of the
+    window, a1 and a2. ``"at rest"`` when a2 < ``rest`` and |m| < ``rest``; ``"offset"`` (a
+    steady displacement, no oscillation) when a2 < ``rest`` and |m| >= ``rest``;
+    ``"undetermined"`` when the signal crosses its mean upwards fewer than 3 times in either
+    half (fewer than two periods per half: too few cycles to compare envelopes); ``"growing"`` when a2 > a1 (1 + ``tol``); ``"decaying"``
+    when a2 < a1 (1 − ``tol``); otherwise ``"limit cycle"``; ``""`` when the window holds fewer
     than 4 samples or a non-finite one."""
     t, s = np.asarray(t), np.asarray(signal)
     ss = s[t >= t_from]
     if ss.size < 4 or not np.all(np.isfinite(ss)):
         return ""
-    half = ss.size // 2
-    a1, a2 = float(np.max(np.abs(ss[:half]))), float(np.max(np.abs(ss[half:])))
+    mean = float(np.mean(ss))
+    d = ss - mean
+    half = d.size // 2
+    a1, a2 = float(np.max(np.abs(d[:half]))), float(np.max(np.abs(d[half:])))
     if a2 < rest:
-        return "at rest"
+        return "at rest" if abs(mean) < rest else "offset"
+    up = (d[:-1] < 0) & (d[1:] >= 0)
+    if min(int(np.count_nonzero(up[:half])), int(np.count_nonzero(up[half:]))) < 3:
+        return "undetermined"
     if a2 > a1 * (1.0 + tol):
         return "growing"
     if a2 < a1 * (1.0 - tol):

@@ -54,8 +54,10 @@ How it runs
 
 from __future__ import annotations
 
+import copy
 import math
 import os
+import threading
 import time
 import uuid
 from dataclasses import dataclass, field
@@ -709,10 +711,37 @@ def _padded(plan: SweepPlan, c: int):
     return plan.speeds[idx], plan.pvals[idx], hi - lo
 
 
+#: The last compiled chunk function of this process (local backend): a sweep of a vehicle with
+#: the same structure and settings (:meth:`_Spec.compile_key`, e.g. the next variant of
+#: ``[sweep.variants]``) runs on it with its own leaf values instead of compiling again.
+_LOCAL_RUNNER: dict = {}
+_LOCAL_LOCK = threading.Lock()
+
+
+def _local_runner(plan: SweepPlan):
+    """``(runner, compiled_now)``: the cached runner for the plan's compile key, chunk shape
+    and devices, bound to the plan's vehicle (a copy: the cached one is never changed), or a
+    new one."""
+    devs = tuple(str(d) for d in _devices(plan.devices))
+    key = (plan.spec.compile_key(), plan.chunk, plan.pvals.shape[1], devs)
+    with _LOCAL_LOCK:
+        cached = _LOCAL_RUNNER.get(key)
+    if cached is not None:
+        runner = copy.copy(cached)
+        runner.rebind(plan.spec)
+        return runner, False
+    runner = _Runner(plan.spec, plan.chunk, plan.pvals.shape[1], plan.devices)
+    with _LOCAL_LOCK:
+        _LOCAL_RUNNER.clear()  # one executable kept: drop older ones
+        _LOCAL_RUNNER[key] = runner
+    return runner, True
+
+
 def _execute_local(plan: SweepPlan, bar):
     bar.set_postfix_str("compiling")
-    runner = _Runner(plan.spec, plan.chunk, plan.pvals.shape[1], plan.devices)
-    bar.set_postfix_str(f"compiled in {runner.compile_s:.1f} s")
+    runner, compiled_now = _local_runner(plan)
+    bar.set_postfix_str(f"compiled in {runner.compile_s:.1f} s" if compiled_now
+                        else "compiled program reused")
     parts = [None] * plan.n_chunks
     t0 = time.perf_counter()
     if plan.threads > 1:
@@ -733,7 +762,8 @@ def _execute_local(plan: SweepPlan, bar):
             sp, pv, n_real = _padded(plan, c)
             parts[c] = runner.run(sp, pv, n_real)
             bar.update(n_real)
-    return parts, {"compile_s": runner.compile_s, "run_s": time.perf_counter() - t0,
+    return parts, {"compile_s": runner.compile_s if compiled_now else 0.0,
+                   "compile_reused": not compiled_now, "run_s": time.perf_counter() - t0,
                    "chunk_mb_compiled": runner.compiled_mb,
                    "n_devices": runner.n_devices, "threads": plan.threads,
                    "devices": [str(d) for d in _devices(plan.devices)]}

@@ -16,10 +16,11 @@ import numpy as np
 from .._util.errors import InputError
 from .._util.ranges import range_key
 from ..analysis.sweep import DEFAULT_KICK, DEFAULT_METRICS, DEFAULT_SAVE_HZ, METRICS, grid
-from ..dynamics.parameters import ParameterError, resolve
-from .vehicle_file import load_vehicle_ref
-from .fields import ANY, POS, boolean, check_keys, choice, integer, quantity, state_dimension, text
-from .toml import read_section
+from ..dynamics.parameters import ParameterError, resolve, si_unit
+from .vehicle_file import VehicleFileError, load_vehicle_ref, vehicle_from_dict, vehicle_path
+from .fields import (ANY, POS, boolean, check_keys, choice, infer_dimension, integer, quantity,
+                     state_dimension, text)
+from .toml import read_section, read_toml
 
 __all__ = ["SweepConfigError", "SWEEP_KEYS", "SOLVERS", "load_sweep_config"]
 
@@ -29,7 +30,7 @@ class SweepConfigError(InputError):
 
 
 SWEEP_KEYS = {
-    "vehicle", "t_end", "settle", "backend", "chunk_size", "memory_limit_mb", "histories",
+    "vehicle", "vehicles", "variants", "t_end", "settle", "backend", "chunk_size", "memory_limit_mb", "histories",
     "metrics", "solver", "dt", "rtol", "atol", "max_steps", "save_hz", "kick", "speed",
     "n_workers", "scheduler", "grid", "init", "threads",
 }
@@ -72,8 +73,8 @@ def load_sweep_config(path) -> dict:
     path = Path(path)
     sw = read_section(path, "sweep", SWEEP_KEYS, _E)
     where = f"{path}: [sweep]"
-    vehicle = sw.get("vehicle", "loco_2te116_worn")
-    model = load_vehicle_ref(vehicle, f"{where} vehicle", path.parent, error=_E)
+    variant_axis, variants = _variants(sw, where, path.parent)
+    vehicle, model = variants[0][1], variants[0][2]
     if "t_end" not in sw:
         raise _E(f"{where} t_end: missing (e.g. t_end = \"10 s\")")
     t_end = quantity(sw["t_end"], f"{where} t_end", "time", POS, error=_E)
@@ -120,6 +121,9 @@ def load_sweep_config(path) -> dict:
             raise _E(f"{where} scheduler: only with backend = \"dask\"")
     # grid: every name resolved now, from the vehicle's structure (nothing is compiled)
     g = sw.get("grid")
+    if isinstance(g, dict) and variant_axis in g:
+        raise _E(f"{where}.grid {variant_axis}: already varied by "
+                 f"{'vehicles' if variant_axis == 'vehicle' else '[sweep.variants]'}")
     if not isinstance(g, dict) or not g:
         raise _E(f"{where}.grid: missing or empty (e.g. speed = {{ from = \"10 m/s\", to = "
                 f"\"40 m/s\", n = 16 }})")
@@ -135,6 +139,12 @@ def load_sweep_config(path) -> dict:
         vals = _axis(name, spec, aw, dim)
         if name == "speed" and np.any(vals <= 0):
             raise _E(f"{aw}: speeds must be > 0 m/s")
+        for label, _, other in variants[1:]:  # every variant must take every axis
+            if name != "speed":
+                try:
+                    resolve(other, name)
+                except ParameterError as err:
+                    raise _E(f"{aw}: not a parameter of the variant {label} ({err})") from None
         axes[name] = vals
     if "speed" in sw:
         if "speed" in axes:
@@ -166,7 +176,11 @@ def load_sweep_config(path) -> dict:
                          plausible="init.y") if "kick" in sw
                 else DEFAULT_KICK)
         init = lateral_kick(model, kick)
-    n_points = len(points["speed"])
+    for label, _, other in variants[1:]:
+        missing = sorted(set(init) - set(other.state_names()))
+        if missing:
+            raise _E(f"{where}: the variant {label} has no state {missing[0]} (initial state)")
+    n_points = len(points["speed"]) * len(variants)
     if n_points > 10_000_000:
         raise _E(f"{where}.grid: {n_points} points is too many (at most 10^7)")
     return {"model": model, "vehicle": vehicle, "points": points, "t_end": t_end,
@@ -174,4 +188,79 @@ def load_sweep_config(path) -> dict:
             "memory_limit_mb": memory_limit_mb, "histories": histories, "metrics": metrics,
             "solver": solver, "dt": dt, "rtol": rtol, "atol": atol, "max_steps": max_steps,
             "save_hz": save_hz, "init": init, "n_workers": n_workers, "scheduler": scheduler,
-            "threads": threads, "raw": {"sweep": sw}, "path": str(path)}
+            "threads": threads, "raw": {"sweep": sw}, "path": str(path),
+            "variant_axis": variant_axis,
+            "variant_unit": _variant_unit(sw, variant_axis),
+            "variants": [(label, m) for label, _, m in variants] if len(variants) > 1 or
+            variant_axis != "vehicle" else None}
+
+
+def _variant_unit(sw: dict, axis: str) -> str:
+    """The SI unit of a numeric variant axis (from its first value's unit), "" otherwise."""
+    if axis == "vehicle":
+        return ""
+    first = sw["variants"][axis][0]
+    dim = infer_dimension(first)
+    return "-" if dim == "dimensionless" else si_unit(dim)
+
+
+def _variants(sw: dict, where: str, base_dir):
+    """``(axis, [(label, vehicle ref, model), ...])``: the vehicles a configuration runs. One
+    ``vehicle`` (axis "vehicle", one entry); ``vehicles = [...]`` (axis "vehicle", labelled by
+    the names as given); or ``[sweep.variants]`` with one vehicle-file key ``section.key`` and
+    a list of values, each written into the file of ``vehicle`` before it is read (so that keys
+    that are not model parameters, such as a profile's ``geometry.tread_hollow``, can be
+    varied; labelled by the value in SI)."""
+    if "vehicles" in sw:
+        if "vehicle" in sw or "variants" in sw:
+            raise _E(f"{where} vehicles: give one of vehicle, vehicles and [sweep.variants]")
+        refs = sw["vehicles"]
+        if not isinstance(refs, list) or not refs or not all(isinstance(r, str) for r in refs):
+            raise _E(f"{where} vehicles: must be a non-empty list of vehicle files or bundled "
+                     "names")
+        if len(set(refs)) != len(refs):
+            raise _E(f"{where} vehicles: a vehicle is listed twice")
+        return "vehicle", [(r, r, load_vehicle_ref(r, f"{where} vehicles", base_dir, error=_E))
+                           for r in refs]
+    vehicle = sw.get("vehicle", "loco_2te116_worn")
+    if "variants" not in sw:
+        return "vehicle", [(vehicle, vehicle,
+                            load_vehicle_ref(vehicle, f"{where} vehicle", base_dir, error=_E))]
+    var = sw["variants"]
+    vw = f"{where}.variants"
+    if not isinstance(var, dict) or len(var) != 1:
+        raise _E(f"{vw}: must hold exactly one vehicle-file key with a list of values (e.g. "
+                 f"\"geometry.tread_hollow\" = [\"0 mm\", \"2 mm\"])")
+    (key, values), = var.items()
+    section, dot, name = key.partition(".")
+    if not dot or not section or not name:
+        raise _E(f"{vw} {key}: a vehicle-file key is section.key (e.g. geometry.tread_hollow)")
+    if not isinstance(values, list) or not values:
+        raise _E(f"{vw} {key}: must be a non-empty list of values")
+    file = vehicle_path(vehicle, f"{where} vehicle", base_dir, error=_E)
+    doc = read_toml(file, _E, "a vehicle file")
+    if not isinstance(doc.get(section), dict):
+        raise _E(f"{vw} {key}: the vehicle file {file.name} has no [{section}] section")
+    out = []
+    for i, v in enumerate(values):
+        edited = {k: (dict(t) if isinstance(t, dict) else t) for k, t in doc.items()}
+        edited[section][name] = v
+        try:
+            model = vehicle_from_dict(edited, base_dir=file.parent)
+        except VehicleFileError as err:
+            raise _E(f"{vw} {key}[{i}]: {err}") from None
+        out.append((_si_label(edited, section, name, v, model), vehicle, model))
+    return key, out
+
+
+def _si_label(doc, section, name, raw, model):
+    """A variant's label: the value in SI as the vehicle reader took it (via the parameter
+    table when the key is a model parameter), else the value as written."""
+    try:
+        return float(resolve(model, f"{section}.{name}").value)
+    except (ParameterError, TypeError, ValueError):
+        pass
+    try:
+        return float(quantity(raw, f"{section}.{name}", infer_dimension(raw), error=_E))
+    except (InputError, TypeError, ValueError):
+        return str(raw)

@@ -22,10 +22,21 @@ __all__ = ["sweep_csv_text", "sweep_document", "sweep_json_text", "sweep_histori
 
 
 #: what the ``regime`` column means (in ``sweep.json``)
-REGIME_DOC = (f"ws1.y in the window t >= settle, from the largest |ws1.y| a1, a2 in its two "
-              f"halves: 'at rest' (a2 < {REGIME_REST * 1e3:g} mm), 'growing' (a2 > a1 (1 + "
-              f"{REGIME_TOL:g})), 'decaying' (a2 < a1 (1 - {REGIME_TOL:g})), else 'limit cycle'; "
-              f"empty for a failed run. hunting_amplitude is given for limit cycles only.")
+REGIME_DOC = (f"ws1.y in the window t >= settle, from the largest |ws1.y - mean| a1, a2 in "
+              f"its two halves: 'at rest' or 'offset' (a2 < {REGIME_REST * 1e3:g} mm, the mean "
+              f"below or above it), 'growing' (a2 > a1 (1 + {REGIME_TOL:g})), 'decaying' "
+              f"(a2 < a1 (1 - {REGIME_TOL:g})), 'undetermined' (fewer than 3 upward crossings of "
+              f"the mean in either half: too few cycles to tell; checked before growing and "
+              f"decaying), else "
+              f"'limit cycle'; empty for a failed run. hunting_amplitude is given for limit "
+              f"cycles only.")
+
+
+def _npz_column(values) -> np.ndarray:
+    """A column for ``.npz``: numbers as they are, names (a vehicle axis) as unicode strings,
+    which load without pickling."""
+    arr = np.asarray(values)
+    return arr.astype(str) if arr.dtype.kind == "O" else arr
 
 
 def _csv_cell(v):
@@ -75,7 +86,7 @@ def sweep_histories_bytes(result: SweepResult) -> bytes:
         raise ValueError("the sweep kept no histories (run it with keep_histories=True)")
     buf = io.BytesIO()
     np.savez_compressed(buf, t=result.histories["t"], ws1_y=result.histories["ws1.y"],
-                        **{k: np.asarray(result.table[k]) for k in result.axes})
+                        **{k: _npz_column(result.table[k]) for k in result.axes})
     return buf.getvalue()
 
 

@@ -57,7 +57,14 @@ def plot_sweep(result: SweepResult, metrics=None):
     x_all = np.asarray(tab[x_name], dtype=float)
     x_factor = _display(result, x_name)[1]
     g_unit, g_factor = _display(result, g_name) if g_name is not None else ("", 1.0)
-    groups = [None] if g_name is None else list(np.unique(np.asarray(tab[g_name], dtype=float)))
+    g_col = None if g_name is None else np.asarray(tab[g_name])
+    text_groups = g_col is not None and g_col.dtype.kind not in "fiub"
+    if g_col is None:
+        groups = [None]
+    elif text_groups:  # vehicles by name, in the order of the table
+        groups = list(dict.fromkeys(g_col.tolist()))
+    else:
+        groups = list(np.unique(g_col.astype(float)))
     for ax, m in zip(axs.ravel(), metrics):
         val = np.asarray(tab[m], dtype=float)
         if not np.any(np.isfinite(val)):  # no fake axis for a panel with nothing to draw
@@ -69,14 +76,19 @@ def plot_sweep(result: SweepResult, metrics=None):
             continue
         val = val * _display(result, m)[1]
         for g in groups[:12]:
-            sel = np.ones(x_all.size, bool) if g is None else np.asarray(tab[g_name]) == g
+            sel = np.ones(x_all.size, bool) if g is None else g_col == g
             xs = np.unique(x_all[sel])
             ys = []
             for x in xs:
                 v = val[sel & (x_all == x)]
                 ys.append(np.nan if np.all(np.isnan(v)) else np.nanmax(v))
-            label = None if g is None else (
-                f"{g_name} = {g * g_factor:g}" + (f" {g_unit}" if g_unit and g_unit != "-" else ""))
+            if g is None:
+                label = None
+            elif text_groups:
+                label = str(g)
+            else:
+                label = (f"{g_name} = {g * g_factor:g}"
+                         + (f" {g_unit}" if g_unit and g_unit != "-" else ""))
             ax.plot(xs * x_factor, ys, marker="o", ms=3, label=label)
         ax.ticklabel_format(axis="both", useOffset=False)  # no "1e-6 + 3.8e1" offsets
         ax.set_xlabel(axis_label(result, x_name))
