@@ -191,14 +191,14 @@ MAX_STEPS = 8010
 def _loco_loss(model):
     """Mean square lateral displacement of wheelset 1 plus the mean flange force of wheel 2,
     constant 1 ms steps, saved on the step grid ``ts``, as a function of (f0, V, and the primary
-    k_y and the creep law's Ψ0 relative to their file values)."""
+    k_y and the creep law's Ψ0 and a_x relative to their file values)."""
     iy = model.state_names().index("ws1.y")
-    ky0, psi00 = model.primary.k_y, model.creep.psi0
+    ky0, psi00, ax0 = model.primary.k_y, model.creep.psi0, model.creep.ax
 
     def loss(p, ts, adjoint="reverse"):
-        f0, v, ky, psi0 = p
-        m = eqx.tree_at(lambda m: (m.flange.f0, m.primary.k_y, m.creep.psi0), model,
-                        (f0, ky0 * ky, psi00 * psi0))
+        f0, v, ky, psi0, ax = p
+        m = eqx.tree_at(lambda m: (m.flange.f0, m.primary.k_y, m.creep.psi0, m.creep.ax),
+                        model, (f0, ky0 * ky, psi00 * psi0, ax0 * ax))
         raw = solve(m, v, m.initial_state(v, **KICK), ts, solver="tsit5", adjoint=adjoint,
                     fixed_dt=1e-3, max_steps=MAX_STEPS)
         con = m.contact(m.assemble(), v, raw.ys)
@@ -219,7 +219,10 @@ def loco_programs(loco):
 # against forward mode at 3e-6 ... 1e-4 of each value): the loss's f0 dependence carries noise
 # at the 1e-6 level for steps below 3e-5, so f0 gets 1e-4 (errors <= 5.0e-7); V is only C1 at
 # the 1e-5 scale (creep regularisation), so it gets 1e-7 (<= 8.6e-8); k_y 1e-5 (<= 8.7e-9),
-# Ψ0 1e-6 (<= 1.2e-8).
+# Ψ0 1e-6 (<= 1.2e-8). a_x (the Tkachenko law's coefficient, 6.9e-5 in the file) moves the loss
+# by too little for central differences at 1e-6 (their error was 5e-4 ... 2 of its derivative
+# at the relative steps tried, 3e-7 ... 3e-5): its reverse-mode derivative is checked against
+# forward mode only.
 FD_REL = (1e-4, 1e-7, 1e-5, 1e-6)
 
 
@@ -227,25 +230,26 @@ FD_REL = (1e-4, 1e-7, 1e-5, 1e-6)
 @pytest.mark.parametrize("t_end", [3.0, 8.0])
 def test_locomotive_reverse_and_forward_match_central_differences(loco_programs, t_end):
     """Issue 12's acceptance check: three seeded random points (f0, V in 25-35 m/s, primary
-    k_y; the creep law's Ψ0 too, drawn from its own generator so that the three points in
-    (f0, V, k_y) stay those of issue 12), save grid on the step grid; reverse and forward mode
-    vs central differences, 1e-6."""
+    k_y; the creep law's Ψ0 and a_x too, each drawn from its own generator so that the three
+    points in (f0, V, k_y) stay those of issue 12), save grid on the step grid; reverse and
+    forward mode vs central differences, 1e-6 (a_x: reverse = forward only, see FD_REL)."""
     f, g_rev, g_fwd = loco_programs
     ts = jnp.linspace(0.0, t_end, N_SAVE)
     assert np.allclose(np.asarray(ts) * 1000, np.round(np.asarray(ts) * 1000), atol=1e-9)
-    rng, rng_creep = np.random.default_rng(12), np.random.default_rng(13)
+    rng, rng_creep, rng_ax = (np.random.default_rng(s) for s in (12, 13, 14))
     for _ in range(3):
         p = jnp.array([rng.uniform(0.2, 0.35), rng.uniform(25.0, 35.0), rng.uniform(0.8, 1.2),
-                       rng_creep.uniform(0.8, 1.2)])
+                       rng_creep.uniform(0.8, 1.2), rng_ax.uniform(0.8, 1.2)])
         fd = []
-        for i in range(p.size):
+        for i in range(len(FD_REL)):
             h = FD_REL[i] * abs(float(p[i]))
             e = jnp.zeros(p.size).at[i].set(h)
             fd.append((f(p + e, ts) - f(p - e, ts)) / (2 * h))
         fd = np.asarray(fd)
         rev, fwd = np.asarray(g_rev(p, ts)), np.asarray(g_fwd(p, ts))
-        np.testing.assert_allclose(rev, fd, rtol=1e-6)
-        np.testing.assert_allclose(fwd, fd, rtol=1e-6)
+        np.testing.assert_allclose(rev[:4], fd, rtol=1e-6)
+        np.testing.assert_allclose(fwd[:4], fd, rtol=1e-6)
+        assert rev[4] != 0.0
         np.testing.assert_allclose(rev, fwd, rtol=1e-8)
 
 

@@ -59,6 +59,8 @@ def _cfg(tmp_path, head, grid='speed = [30.0, 45.0]\n', name="s.toml"):
      'speed = [30.0]\n"geometry.conicity" = [0.1]\n', "not a parameter of the variant"),
     ('vehicle = "wheelset_elastic"\n[sweep.variants]\n"geometry.flange_clearance" = ["6 mm"]\n',
      'speed = [30.0]\n"geometry.flange_clearance" = ["6 mm"]\n', "already varied"),
+    ('vehicle = "wheelset_elastic"\n[sweep.variants]\n"geometry.flange_clearance" = '
+     '["6 mm", "6 mm"]\n', None, "a value is listed twice"),
 ])
 def test_bad_variant_configs_are_one_line(tmp_path, head, grid, fragment):
     path = _cfg(tmp_path, head, *(() if grid is None else (grid,)))
@@ -75,8 +77,10 @@ def test_variants_of_a_model_parameter_equal_the_grid_axis(tmp_path):
     var = load_sweep_config(_cfg(tmp_path, 'vehicle = "wheelset_elastic"\n[sweep.variants]\n'
                                            '"geometry.flange_clearance" = ["6 mm", "7.5 mm"]\n'))
     assert var["variant_axis"] == "geometry.flange_clearance" and var["variant_unit"] == "m"
-    assert [label for label, _ in var["variants"]] == [0.006, 0.0075]
+    assert [label for label, _, _ in var["variants"]] == [0.006, 0.0075]
     a = run_sweep_config(var, tmp_path / "a", progress=False)
+    # the second variant has the first one's structure: it ran on its compiled program
+    assert [v["compile_reused"] for v in a.info["variants"]] == [False, True]
     grid = load_sweep_config(_cfg(tmp_path, 'vehicle = "wheelset_elastic"\n',
                                   'speed = [30.0, 45.0]\n'
                                   '"geometry.flange_clearance" = ["6 mm", "7.5 mm"]\n', "g.toml"))
@@ -107,3 +111,33 @@ def test_cli_sweep_over_vehicles_writes_one_table(tmp_path):
     assert (tmp_path / "out" / "sweep.png").stat().st_size > 1000
     npz = np.load(tmp_path / "out" / "sweep_histories.npz")  # no pickled objects
     assert list(npz["vehicle"]) == ["wheelset_elastic"] * 2 + ["wheelset_free"] * 2
+
+
+def test_default_start_is_each_vehicles_own_kick_and_units_from_the_schema(tmp_path):
+    """Without [sweep.init] every vehicle gets the kick on its own leading bogie and wheelsets;
+    a variant axis of bare numbers takes its unit from the vehicle-file key (a length: m)."""
+    path = tmp_path / "k.toml"
+    path.write_text('[sweep]\nvehicles = ["wheelset_elastic", "loco_2te116_worn"]\n'
+                    't_end = "0.3 s"\nkick = "5 mm"\n[sweep.grid]\nspeed = [30.0]\n')
+    cfg = load_sweep_config(path)
+    (_, _, init_ws), (_, _, init_loco) = cfg["variants"]
+    assert init_ws == {"ws1.y": 0.005}
+    assert init_loco["bogie1.y"] == 0.005 and init_loco["ws3.y"] == 0.005
+    path.write_text('[sweep]\nvehicle = "wheelset_elastic"\nt_end = "0.3 s"\n'
+                    '[sweep.variants]\n"geometry.flange_clearance" = [0.006, 0.0075]\n'
+                    '[sweep.grid]\nspeed = [30.0]\n')
+    cfg = load_sweep_config(path)
+    assert cfg["variant_unit"] == "m" and [v[0] for v in cfg["variants"]] == [0.006, 0.0075]
+
+
+def test_limit_state_lines_name_the_vehicle():
+    """A point of a multi-vehicle sweep that reached a limit state is printed with its vehicle
+    (a text axis) and its speed."""
+    res = sw.SweepResult(
+        table={"vehicle": np.array(["loco_2te116_worn"], dtype=object),
+               "speed": np.array([108.0]), "success": np.array([False]),
+               "message": np.array(["flange climb at t = 0.184 s"], dtype=object),
+               "status": np.array(["flange_climb"], dtype=object)},
+        axes=["speed", "vehicle"], metrics=(), info={}, units={"speed": "m/s", "vehicle": ""})
+    assert res.limit_state_lines() == [
+        "speed = 108 m/s, vehicle = loco_2te116_worn: flange climb at t = 0.184 s"]

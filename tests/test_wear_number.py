@@ -9,20 +9,25 @@ Vollebregt's CONTACT, an exact half-space solution of the rolling contact with t
 non-Hertzian patch, spin and Coulomb friction μ = 0.3). CONTACT's Tγ is its frictional power over
 the rolling speed, ``−P/V``.
 
-Ours is the model's own chain: Polach's law (kA = kS = 1, i.e. no reduction: the saturation of
-Kalker's theory; μ = 0.3, constant) on a Hertz ellipse with fixed curvatures (wheel radius 460 mm,
-rail crown 300 mm, G = 82 GPa, ν = 0.28 as in CONTACT), spin not modelled; the flange is Coulomb
-friction in full sliding (eqs. (12)-(13)). Two comparisons:
+Ours: Polach's law (kA = kS = 1, i.e. no reduction: the saturation of Kalker's theory; μ = 0.3,
+constant) on a Hertz ellipse with fixed curvatures (wheel radius 460 mm, rail crown 300 mm,
+G = 82 GPa, ν = 0.28 as in CONTACT), spin not modelled, and the wheelrail.contact.wear formulas.
+Two comparisons on the tread:
 
 1. at CONTACT's own creepages and normal force (the creep-law and Hertz simplifications alone);
-2. the whole chain, with creepages and contact angle from our contact tables of the two profiles
-   (rigid, zero yaw in the geometry) and CONTACT's wheelset pitch rate, on the tread.
+2. with the rolling radius and contact angle of our contact tables of the two profiles (rigid,
+   zero yaw in the geometry), the creepages formed from them by hand (ξ = ω r/V − 1 with
+   CONTACT's pitch rate ω, η = ψ/cos δ) and the normal force 10 kN/cos δ.
+
+In the flange the test checks Coulomb's law, which our flange model assumes (eqs. (12)-(13)):
+CONTACT's dissipation there is μN|ε| within 1.4 %. The model's own flange path (|S2| = f0 N2
+where it slides, and Tγ >= 0 along runs) is checked in tests/test_sweep.py.
 
 Measured (relative to CONTACT): (1) tread cases at 1.5–6.0 mm +0.1 … +0.7 %; at 0.5 and 1.0 mm
 −15.6 % and −2.3 % (mostly adhesion: there the creep stiffness matters, and CONTACT's patch is
 not Hertz's ellipse and has spin); at 0 mm CONTACT's 0.23 N is almost all spin, ours 0.01 N;
 flange cases 6.5–10 mm (contact angle 46–66°) −1.3 … −1.4 % (CONTACT's spin share of the sliding
-work). (2) tread cases 0.5–4.5 mm −1.0 … +3.9 %; 5.0–6.0 mm, after the jump to the flange root,
+work, against Coulomb's μN|ε|). (2) tread cases 0.5–4.5 mm −1.0 … +3.9 %; 5.0–6.0 mm, after the jump to the flange root,
 −3.8 … +7.9 %: our zero-yaw geometry has jumped at 5.04 mm, CONTACT's yawed wheelset by 5.0 mm,
 and the contact angles differ there (7.2° against 16.6° at 5.0 mm).
 """
@@ -101,8 +106,9 @@ def test_tread_wear_number_at_contacts_creepages(a22, law):
 
 
 def test_flange_wear_number_is_coulomb_sliding(a22):
-    """Flange cases (6.5-10 mm, contact angle 46-66°): full sliding, so Tγ = μ N |ε| (our flange
-    model, eqs. (12)-(13)) is CONTACT's power less its spin share, 1.3-1.4 % (within 2 %)."""
+    """Flange cases (6.5-10 mm, contact angle 46-66°): CONTACT's patch slides, and its
+    dissipation is Coulomb's μN|ε| (the assumption of our flange model, eqs. (12)-(13)) plus a
+    spin share of 1.3-1.4 % (within 2 %): sliding_wear_number at CONTACT's force and slip."""
     fl = _cases(a22, 6.5, 10.0)
     slip = np.hypot(a22["cksi"], a22["ceta"])[fl]
     force = MU * a22["fn"][fl]
@@ -111,9 +117,10 @@ def test_flange_wear_number_is_coulomb_sliding(a22):
     assert np.all((rel < 0.0) & (rel > -0.02)), rel
 
 
-def test_whole_chain_with_our_contact_geometry(a22, law):
-    """Comparison 2: creepages from our contact tables of the two profiles (ξ = ω r/V − 1 with
-    CONTACT's pitch rate ω, η = ψ / cos δ) and the normal force 10 kN / cos δ: within 5 % on
+def test_tread_wear_number_from_our_contact_tables(a22, law):
+    """Comparison 2: rolling radius and contact angle from our contact tables of the two
+    profiles, creepages from them (ξ = ω r/V − 1 with CONTACT's pitch rate ω, η = ψ / cos δ)
+    and the normal force 10 kN / cos δ: within 5 % on
     the tread up to 4.5 mm, within 10 % at 5.0-6.0 mm (after the jump to the flange root, where
     the zero-yaw geometry differs from the yawed one; see the module docstring)."""
     w = load_profile(str(DATA / "profiles" / "MBench_S1002_v3.prw"))

@@ -1,5 +1,6 @@
 """Metrics measured from a run: hunting period and amplitude from zero crossings, and the
-regime of the oscillation (limit cycle, decaying, growing, at rest) from its envelope."""
+regime of the oscillation (limit cycle, decaying, growing, undetermined, offset, at rest) from
+its envelope."""
 
 from __future__ import annotations
 
@@ -36,8 +37,9 @@ def oscillation_regime(t, signal, t_from: float, rest: float = REGIME_REST,
     the window mean m: the largest |signal − m| in the first and in the second half of the
     window, a1 and a2. ``"at rest"`` when a2 < ``rest`` and |m| < ``rest``; ``"offset"`` (a
     steady displacement, no oscillation) when a2 < ``rest`` and |m| >= ``rest``;
-    ``"undetermined"`` when the signal crosses its mean upwards fewer than 3 times in either
-    half (fewer than two periods per half: too few cycles to compare envelopes); ``"growing"`` when a2 > a1 (1 + ``tol``); ``"decaying"``
+    ``"undetermined"`` when the signal crosses its mean upwards fewer than 2 times in either
+    half (too few cycles to compare envelopes: a half of two periods or more always has 2
+    crossings, a shorter one may not, depending on the phase); ``"growing"`` when a2 > a1 (1 + ``tol``); ``"decaying"``
     when a2 < a1 (1 − ``tol``); otherwise ``"limit cycle"``; ``""`` when the window holds fewer
     than 4 samples or a non-finite one."""
     t, s = np.asarray(t), np.asarray(signal)
@@ -51,7 +53,7 @@ def oscillation_regime(t, signal, t_from: float, rest: float = REGIME_REST,
     if a2 < rest:
         return "at rest" if abs(mean) < rest else "offset"
     up = (d[:-1] < 0) & (d[1:] >= 0)
-    if min(int(np.count_nonzero(up[:half])), int(np.count_nonzero(up[half:]))) < 3:
+    if min(int(np.count_nonzero(up[:half])), int(np.count_nonzero(up[half:]))) < 2:
         return "undetermined"
     if a2 > a1 * (1.0 + tol):
         return "growing"

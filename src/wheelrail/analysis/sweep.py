@@ -242,11 +242,14 @@ class _Spec:
         dyn, static = eqx.partition(self.model, eqx.is_array)
         h = hashlib.sha256()
         for part in (str(jax.tree_util.tree_structure(dyn)), repr(static),
-                     repr([p.name for p in self.params]),
+                     repr([(p.name, *(getattr(p, a, None) for a in ("field", "index", "shape",
+                                                                  "factor")))
+                           for p in self.params]),
                      repr(sorted(self.init.items())), np.asarray(self.ts).tobytes(),
                      repr((self.settle, self.metrics, self.solver, self.rtol, self.atol,
                            self.max_steps, self.dt, self.keep_histories)),
-                     repr([np.shape(x) for x in jax.tree_util.tree_leaves(dyn)])):
+                     repr([(np.shape(x), str(x.dtype))
+                           for x in jax.tree_util.tree_leaves(dyn)])):
             h.update(part if isinstance(part, bytes) else part.encode())
         return h.hexdigest()
 
@@ -453,7 +456,8 @@ class SweepResult:
     (``success``, ``derailed``, ``flange_climb``, ``wheel_lift`` or ``failed``) and
     ``t_limit_s`` (the time the limit state was reached [s], NaN without one;
     :mod:`wheelrail.analysis.limit_states`), ``regime`` (ws1.y in the window t >= settle:
-    ``limit cycle``, ``decaying``, ``growing``, ``at rest``, or empty for a failed run;
+    ``limit cycle``, ``decaying``, ``growing``, ``undetermined``, ``offset``, ``at rest``, or
+    empty for a failed run or a window of fewer than 4 samples;
     :func:`wheelrail.analysis.metrics.oscillation_regime`). ``histories`` (with
     ``keep_histories=True``): ``{"t": (n_save,), "ws1.y": (n_points, n_save)}`` (NaN rows for
     failed runs). ``axes``: the parameter names in axis order; ``info``: chunking, devices,
@@ -498,8 +502,10 @@ class SweepResult:
         lines = []
         for i in idx[:max_lines]:
             where = ", ".join(
-                f"{k} = {float(self.table[k][i]):g}"
-                + (f" {self.units[k]}" if self.units.get(k, "-") != "-" else "")
+                (f"{k} = {self.table[k][i]:g}" if isinstance(self.table[k][i], (float, np.floating,
+                                                                                int, np.integer))
+                 else f"{k} = {self.table[k][i]}")
+                + (f" {self.units[k]}" if self.units.get(k, "-") not in ("-", "") else "")
                 for k in self.axes)
             lines.append(f"{where}: {self.table['message'][i]}")
         if idx.size > max_lines:

@@ -17,7 +17,9 @@ from .._util.errors import InputError
 from .._util.ranges import range_key
 from ..analysis.sweep import DEFAULT_KICK, DEFAULT_METRICS, DEFAULT_SAVE_HZ, METRICS, grid
 from ..dynamics.parameters import ParameterError, resolve, si_unit
-from .vehicle_file import VehicleFileError, load_vehicle_ref, vehicle_from_dict, vehicle_path
+from .._util.units import UNITS
+from .vehicle_file import (SCHEMA, VehicleFileError, load_vehicle_ref, vehicle_from_dict,
+                           vehicle_path)
 from .fields import (ANY, POS, boolean, check_keys, choice, infer_dimension, integer, quantity,
                      state_dimension, text)
 from .toml import read_section, read_toml
@@ -176,10 +178,17 @@ def load_sweep_config(path) -> dict:
                          plausible="init.y") if "kick" in sw
                 else DEFAULT_KICK)
         init = lateral_kick(model, kick)
-    for label, _, other in variants[1:]:
-        missing = sorted(set(init) - set(other.state_names()))
-        if missing:
-            raise _E(f"{where}: the variant {label} has no state {missing[0]} (initial state)")
+    # the start of every vehicle: [sweep.init] as given (each must have its states), or the
+    # kick applied to each vehicle's own leading bogie and wheelsets
+    inits = []
+    for label, _, other in variants:
+        if "init" in sw:
+            missing = sorted(set(init) - set(other.state_names()))
+            if missing:
+                raise _E(f"{where}.init {missing[0]}: not a state of the vehicle {label}")
+            inits.append(dict(init))
+        else:
+            inits.append(lateral_kick(other, kick))
     n_points = len(points["speed"]) * len(variants)
     if n_points > 10_000_000:
         raise _E(f"{where}.grid: {n_points} points is too many (at most 10^7)")
@@ -190,17 +199,23 @@ def load_sweep_config(path) -> dict:
             "save_hz": save_hz, "init": init, "n_workers": n_workers, "scheduler": scheduler,
             "threads": threads, "raw": {"sweep": sw}, "path": str(path),
             "variant_axis": variant_axis,
-            "variant_unit": _variant_unit(sw, variant_axis),
-            "variants": [(label, m) for label, _, m in variants] if len(variants) > 1 or
-            variant_axis != "vehicle" else None}
+            "variant_unit": _variant_unit(sw, variant_axis, variants[0][2]),
+            "variants": ([(label, m, i) for (label, _, m), i in zip(variants, inits)]
+                         if "vehicles" in sw or "variants" in sw else None)}
 
 
-def _variant_unit(sw: dict, axis: str) -> str:
-    """The SI unit of a numeric variant axis (from its first value's unit), "" otherwise."""
+def _variant_unit(sw: dict, axis: str, model) -> str:
+    """The SI unit of a numeric variant axis: the dimension of its vehicle-file key (the
+    schema of the section, :data:`~wheelrail.io.vehicle_file.SCHEMA`), else of its first
+    value's unit; "" for vehicles."""
     if axis == "vehicle":
         return ""
-    first = sw["variants"][axis][0]
-    dim = infer_dimension(first)
+    section, _, name = axis.partition(".")
+    dims = [spec[name][0] for sec, spec in SCHEMA.items()
+            if (sec == section or sec.startswith(section + ".")) and name in spec]
+    dim = next((d for d in dims if d in UNITS), None)
+    if dim is None:
+        dim = infer_dimension(sw["variants"][axis][0])
     return "-" if dim == "dimensionless" else si_unit(dim)
 
 
@@ -237,6 +252,8 @@ def _variants(sw: dict, where: str, base_dir):
         raise _E(f"{vw} {key}: a vehicle-file key is section.key (e.g. geometry.tread_hollow)")
     if not isinstance(values, list) or not values:
         raise _E(f"{vw} {key}: must be a non-empty list of values")
+    if len({repr(v) for v in values}) != len(values):
+        raise _E(f"{vw} {key}: a value is listed twice")
     file = vehicle_path(vehicle, f"{where} vehicle", base_dir, error=_E)
     doc = read_toml(file, _E, "a vehicle file")
     if not isinstance(doc.get(section), dict):

@@ -25,10 +25,11 @@ __all__ = ["sweep_csv_text", "sweep_document", "sweep_json_text", "sweep_histori
 REGIME_DOC = (f"ws1.y in the window t >= settle, from the largest |ws1.y - mean| a1, a2 in "
               f"its two halves: 'at rest' or 'offset' (a2 < {REGIME_REST * 1e3:g} mm, the mean "
               f"below or above it), 'growing' (a2 > a1 (1 + {REGIME_TOL:g})), 'decaying' "
-              f"(a2 < a1 (1 - {REGIME_TOL:g})), 'undetermined' (fewer than 3 upward crossings of "
-              f"the mean in either half: too few cycles to tell; checked before growing and "
-              f"decaying), else "
-              f"'limit cycle'; empty for a failed run. hunting_amplitude is given for limit "
+              f"(a2 < a1 (1 - {REGIME_TOL:g})), 'undetermined' (fewer than 2 upward crossings of "
+              f"the mean in either half: too few cycles to tell, always the case below one "
+              f"period per half, never from two; checked before growing and decaying), else "
+              f"'limit cycle'; empty for a failed run or a window of fewer than 4 samples. "
+              f"hunting_amplitude is given for limit "
               f"cycles only.")
 
 

@@ -26,14 +26,14 @@ _RESOLVED = ("vehicle", "t_end", "settle", "backend", "chunk_size", "memory_limi
              "init", "n_workers")
 
 
-def plan_sweep_config(cfg: dict, progress: bool = True, model=None) -> SweepPlan:
+def plan_sweep_config(cfg: dict, progress: bool = True, model=None, init=None) -> SweepPlan:
     """The checked :class:`~wheelrail.analysis.sweep.SweepPlan` of a loaded configuration
-    (for ``model``, default the configuration's vehicle); a setting the engine refuses raises
-    :class:`~wheelrail.io.sweep_config.SweepConfigError` (one line), before anything is
-    compiled."""
+    (for ``model`` from ``init``, default the configuration's vehicle and start); a setting
+    the engine refuses raises :class:`~wheelrail.io.sweep_config.SweepConfigError` (one
+    line), before anything is compiled."""
     try:
         return plan_sweep(cfg["model"] if model is None else model, cfg["points"],
-                          cfg["t_end"], init=cfg["init"],
+                          cfg["t_end"], init=cfg["init"] if init is None else init,
                           metrics=cfg["metrics"], settle=cfg["settle"],
                           chunk_size=cfg["chunk_size"], memory_limit_mb=cfg["memory_limit_mb"],
                           dt=cfg["dt"], solver=cfg["solver"], progress=progress,
@@ -57,8 +57,8 @@ def run_sweep_config(cfg: dict, out_dir, progress: bool = True) -> SweepResult:
     t0 = time.perf_counter()
     if cfg.get("variants"):
         # every variant planned (and so checked) before the first one runs
-        plans = [(label, plan_sweep_config(cfg, progress, model))
-                 for label, model in cfg["variants"]]
+        plans = [(label, plan_sweep_config(cfg, progress, model, init))
+                 for label, model, init in cfg["variants"]]
         res = merge_variants(cfg["variant_axis"],
                              [(label, execute_sweep(plan, time.perf_counter()))
                               for label, plan in plans], t0, cfg.get("variant_unit", ""))
@@ -70,6 +70,10 @@ def run_sweep_config(cfg: dict, out_dir, progress: bool = True) -> SweepResult:
     png = render(plot_sweep(res), dpi=120)
     resolved = {k: cfg[k] for k in _RESOLVED}
     resolved["threads"] = cfg.get("threads")
+    if cfg.get("variants"):
+        resolved["variants"] = {"axis": cfg["variant_axis"],
+                                "values": [label for label, _, _ in cfg["variants"]],
+                                "init": [init for _, _, init in cfg["variants"]]}
     resolved["grid"] = {k: v.tolist() for k, v in cfg["points"].axes.items()}
     write_sweep_files(out_dir, res, {"config_file": cfg["path"], "config": cfg["raw"],
                                      "resolved": resolved}, png)
@@ -99,10 +103,17 @@ def merge_variants(axis: str, results, t0: float, unit: str = "") -> SweepResult
     info["vehicle"] = (f"{names[0]}, {axis} varied" if len(names) == 1
                        else ", ".join(names))
     info["n_points"] = int(col.size)
-    info["n_chunks"] = int(sum(r.info.get("n_chunks", 0) for _, r in results))
+    for key in ("n_chunks", "padded_points"):
+        info[key] = int(sum(r.info.get(key, 0) for _, r in results))
     for key in ("compile_s", "run_s"):
         info[key] = float(sum(r.info.get(key, 0.0) for _, r in results))
+    steps = table["steps"]
+    info["steps"] = {"mean": float(np.mean(steps)), "max": int(np.max(steps)),
+                     "total": int(np.sum(steps))}
+    info["init"] = [r.info.get("init") for _, r in results]
     info["wall_s"] = time.perf_counter() - t0
+    info["vehicle_seconds_per_wall_second"] = (col.size * float(info.get("t_end_s", 0.0))
+                                               / info["wall_s"])
     info["variants"] = [{"label": label, **r.info} for label, r in results]
     units = dict(first.units)
     units[axis] = unit if numeric else ""
