@@ -32,7 +32,8 @@ class SweepConfigError(InputError):
 
 
 SWEEP_KEYS = {
-    "vehicle", "vehicles", "variants", "t_end", "settle", "backend", "chunk_size", "memory_limit_mb", "histories",
+    "vehicle", "vehicles", "variants", "t_end", "settle", "backend", "chunk_size",
+    "memory_limit_mb", "histories",
     "metrics", "solver", "dt", "rtol", "atol", "max_steps", "save_hz", "kick", "speed",
     "n_workers", "scheduler", "grid", "init", "threads",
 }
@@ -199,12 +200,12 @@ def load_sweep_config(path) -> dict:
             "save_hz": save_hz, "init": init, "n_workers": n_workers, "scheduler": scheduler,
             "threads": threads, "raw": {"sweep": sw}, "path": str(path),
             "variant_axis": variant_axis,
-            "variant_unit": _variant_unit(sw, variant_axis, variants[0][2]),
+            "variant_unit": _variant_unit(sw, variant_axis),
             "variants": ([(label, m, i) for (label, _, m), i in zip(variants, inits)]
                          if "vehicles" in sw or "variants" in sw else None)}
 
 
-def _variant_unit(sw: dict, axis: str, model) -> str:
+def _variant_unit(sw: dict, axis: str) -> str:
     """The SI unit of a numeric variant axis: the dimension of its vehicle-file key (the
     schema of the section, :data:`~wheelrail.io.vehicle_file.SCHEMA`), else of its first
     value's unit; "" for vehicles."""
