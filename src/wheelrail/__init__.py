@@ -10,8 +10,9 @@ checks this)::
 * :mod:`wheelrail.contact` — the paper's contact laws: Tkachenko's adhesion law and the tread
   creepages, eqs. (1)–(7) (``contact/creep.py``); flange contact, eqs. (11)–(15)
   (``contact/flange.py``); two-point contact and load redistribution, eqs. (8)–(10), (16)–(18)
-  (``contact/wheelset.py``); the conical wheel; Hertz/Kalker; Polach; the two interfaces
-  :class:`AbstractCreepLaw` and :class:`AbstractContactGeometry` (``contact/base.py``);
+  (``contact/wheelset.py``); the conical wheel; Hertz/Kalker; Polach; the wear number Tγ
+  (``contact/wear.py``); the two interfaces :class:`AbstractCreepLaw` and
+  :class:`AbstractContactGeometry` (``contact/base.py``);
 * :mod:`wheelrail.track` — curves, transitions, cant, irregularities, the switch blade;
 * :mod:`wheelrail.profiles` — wheel/rail profiles, contact tables, EN 15302 conicity;
 * :mod:`wheelrail.dynamics` — the vehicle's equations of motion (conventions: x forward, y left,
