@@ -39,9 +39,9 @@ def oscillation_regime(t, signal, t_from: float, rest: float = REGIME_REST,
     steady displacement, no oscillation) when a2 < ``rest`` and |m| >= ``rest``;
     ``"undetermined"`` when the signal crosses its mean upwards fewer than 2 times in either
     half (too few cycles to compare envelopes: a half of two periods or more always has 2
-    crossings, a shorter one may not, depending on the phase); ``"growing"`` when a2 > a1 (1 + ``tol``); ``"decaying"``
-    when a2 < a1 (1 − ``tol``); otherwise ``"limit cycle"``; ``""`` when the window holds fewer
-    than 4 samples or a non-finite one."""
+    crossings, a shorter one may not, depending on the phase); ``"growing"`` when
+    a2 > a1 (1 + ``tol``); ``"decaying"`` when a2 < a1 (1 − ``tol``); otherwise
+    ``"limit cycle"``; ``""`` when the window holds fewer than 4 samples or a non-finite one."""
     t, s = np.asarray(t), np.asarray(signal)
     ss = s[t >= t_from]
     if ss.size < 4 or not np.all(np.isfinite(ss)):

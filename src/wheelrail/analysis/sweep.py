@@ -420,25 +420,38 @@ class _Runner:
         return self.spec.finish(out, n_real)
 
 
-#: Per-process cache of compiled chunk functions (Dask workers): spec key -> _Runner.
-_WORKER_RUNNERS: dict = {}
+#: The last compiled chunk function of this process (a local sweep, or a Dask worker's): a
+#: sweep with the same :meth:`_Spec.compile_key` (e.g. the next variant of
+#: ``[sweep.variants]``, or a later sweep on the worker) runs on it with its own leaf values.
+_RUNNERS: dict = {}
+_RUNNERS_LOCK = threading.Lock()
+
+
+def _cached_runner(spec: _Spec, chunk: int, n_params: int, devices):
+    """``(runner, compiled_now)``: the cached runner for the spec's compile key, chunk shape
+    and devices, bound to the spec's vehicle (a copy: the cached one is never changed), or a
+    new one, which replaces the cached one."""
+    key = (spec.compile_key(), chunk, n_params, tuple(str(d) for d in _devices(devices)))
+    with _RUNNERS_LOCK:
+        cached = _RUNNERS.get(key)
+    if cached is not None:
+        runner = copy.copy(cached)
+        runner.rebind(spec)
+        return runner, False
+    runner = _Runner(spec, chunk, n_params, devices)
+    with _RUNNERS_LOCK:
+        _RUNNERS.clear()  # one executable kept: drop older ones
+        _RUNNERS[key] = runner
+    return runner, True
 
 
 def _dask_chunk(spec: _Spec, speeds, pvals, n_real):
     """A Dask task: run one chunk in a worker process (compiled once per worker and sweep)."""
-    key = (spec.compile_key(), len(speeds), pvals.shape[1])
-    runner = _WORKER_RUNNERS.get(key)
-    compile_s = 0.0
-    if runner is None:
-        _WORKER_RUNNERS.clear()  # one executable per worker: drop older ones
-        runner = _Runner(spec, len(speeds), pvals.shape[1], devices=1)
-        _WORKER_RUNNERS[key] = runner
-        compile_s = runner.compile_s
-    elif runner.spec is not spec:  # same compiled structure, a later sweep: new leaf values
-        runner.rebind(spec)
+    runner, compiled_now = _cached_runner(spec, len(speeds), pvals.shape[1], devices=1)
     t0 = time.perf_counter()
     cols = runner.run(speeds, pvals, n_real)
-    return cols, {"pid": os.getpid(), "compile_s": compile_s, "run_s": time.perf_counter() - t0}
+    return cols, {"pid": os.getpid(), "compile_s": runner.compile_s if compiled_now else 0.0,
+                  "run_s": time.perf_counter() - t0}
 
 
 # ---------------------------------------------------------------------------------------------
@@ -500,13 +513,15 @@ class SweepResult:
         st = np.asarray(self.table["status"])
         idx = np.nonzero((st != "failed") & (st != "success"))[0]
         lines = []
+        def value(k, i):  # numbers with %g and their unit; names (a vehicle axis) as they are
+            col = np.asarray(self.table[k])
+            if col.dtype.kind not in "fiu":
+                return str(col[i])
+            unit = self.units.get(k, "-")
+            return f"{col[i]:g}" + (f" {unit}" if unit not in ("-", "") else "")
+
         for i in idx[:max_lines]:
-            where = ", ".join(
-                (f"{k} = {self.table[k][i]:g}" if isinstance(self.table[k][i], (float, np.floating,
-                                                                                int, np.integer))
-                 else f"{k} = {self.table[k][i]}")
-                + (f" {self.units[k]}" if self.units.get(k, "-") not in ("-", "") else "")
-                for k in self.axes)
+            where = ", ".join(f"{k} = {value(k, i)}" for k in self.axes)
             lines.append(f"{where}: {self.table['message'][i]}")
         if idx.size > max_lines:
             lines.append(f"... and {idx.size - max_lines} more (column status of sweep.csv)")
@@ -717,35 +732,10 @@ def _padded(plan: SweepPlan, c: int):
     return plan.speeds[idx], plan.pvals[idx], hi - lo
 
 
-#: The last compiled chunk function of this process (local backend): a sweep of a vehicle with
-#: the same structure and settings (:meth:`_Spec.compile_key`, e.g. the next variant of
-#: ``[sweep.variants]``) runs on it with its own leaf values instead of compiling again.
-_LOCAL_RUNNER: dict = {}
-_LOCAL_LOCK = threading.Lock()
-
-
-def _local_runner(plan: SweepPlan):
-    """``(runner, compiled_now)``: the cached runner for the plan's compile key, chunk shape
-    and devices, bound to the plan's vehicle (a copy: the cached one is never changed), or a
-    new one."""
-    devs = tuple(str(d) for d in _devices(plan.devices))
-    key = (plan.spec.compile_key(), plan.chunk, plan.pvals.shape[1], devs)
-    with _LOCAL_LOCK:
-        cached = _LOCAL_RUNNER.get(key)
-    if cached is not None:
-        runner = copy.copy(cached)
-        runner.rebind(plan.spec)
-        return runner, False
-    runner = _Runner(plan.spec, plan.chunk, plan.pvals.shape[1], plan.devices)
-    with _LOCAL_LOCK:
-        _LOCAL_RUNNER.clear()  # one executable kept: drop older ones
-        _LOCAL_RUNNER[key] = runner
-    return runner, True
-
-
 def _execute_local(plan: SweepPlan, bar):
     bar.set_postfix_str("compiling")
-    runner, compiled_now = _local_runner(plan)
+    runner, compiled_now = _cached_runner(plan.spec, plan.chunk, plan.pvals.shape[1],
+                                          plan.devices)
     bar.set_postfix_str(f"compiled in {runner.compile_s:.1f} s" if compiled_now
                         else "compiled program reused")
     parts = [None] * plan.n_chunks

@@ -9,9 +9,9 @@ from __future__ import annotations
 
 import time
 
-from .._util.errors import InputError, SolveError
 import numpy as np
 
+from .._util.errors import InputError, SolveError
 from ..analysis.sweep import SweepPlan, SweepResult, execute_sweep, plan_sweep
 from ..io.sweep_config import SweepConfigError
 from ..io.sweep_files import write_sweep_files
