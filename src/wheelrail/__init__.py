@@ -99,6 +99,10 @@ from .analysis import nadal_limit as nadal_limit  # noqa: E402
 from .analysis import prudhomme_limit as prudhomme_limit  # noqa: E402
 from .analysis import y_over_q_from_contact as y_over_q_from_contact  # noqa: E402
 from .analysis import FitResult as FitResult  # noqa: E402
+from .analysis import CreepFit as CreepFit  # noqa: E402
+from .analysis import CurveContact as CurveContact  # noqa: E402
+from .analysis import fit_creep_law as fit_creep_law  # noqa: E402
+from .analysis import TKACHENKO_KEYS as TKACHENKO_KEYS  # noqa: E402
 from .analysis import ParameterSpace as ParameterSpace  # noqa: E402
 from .analysis import fit as fit  # noqa: E402
 from .analysis import gauge_check as gauge_check  # noqa: E402
@@ -141,16 +145,17 @@ __version__ = "0.1.0"
 
 __all__ = [
     "AbstractContactGeometry", "AbstractCreepLaw", "AdhesionCurve", "ConicalWheel",
-    "CurveError", "FitConfigError", "FitResult", "FlangeContact", "InputError",
+    "CreepFit", "CurveContact", "CurveError", "FitConfigError", "FitResult", "FlangeContact", "InputError",
     "Irregularity", "IrregularityError", "KalkerLinear", "POLACH_DRY", "POLACH_WET",
     "ParameterError", "ParameterSpace", "PolachLaw", "Profile", "ProfileError",
-    "ProfileGeometry", "RunArgs", "Solution", "SolveError", "TimeHistory", "TkachenkoLaw",
+    "ProfileGeometry", "RunArgs", "Solution", "SolveError", "TKACHENKO_KEYS", "TimeHistory",
+    "TkachenkoLaw",
     "Track", "TrackElement", "TrackFileError", "Turnout", "VehicleFileError", "VehicleModel",
     "WheelContact", "build_track", "build_turnout", "bundled_vehicle", "bundled_vehicle_path",
     "cant", "cant_deficiency", "climb_risk", "contact_tables", "continue_limit_cycles",
     "critical_speed", "data_path", "fold_gradient", "periodic_orbit",
     "eigenvalues", "equilibrium", "equivalent_conicity_annex_b",
-    "equivalent_conicity_annex_c", "fit", "flange_forces", "flange_sliding_velocity",
+    "equivalent_conicity_annex_c", "fit", "fit_creep_law", "flange_forces", "flange_sliding_velocity",
     "gauge_check", "generate_irregularity", "get_parameter", "grid", "hertz_ellipse",
     "hunting_metrics", "identifiability", "kalker_coefficients", "kalker_stiffness",
     "load_adhesion_curve", "load_fit_config", "load_irregularity", "load_profile",

@@ -18,6 +18,11 @@ from .critical_speed import amplitude_sweep as amplitude_sweep
 from .critical_speed import default_kick as default_kick
 from .critical_speed import nonlinear_critical_speed as nonlinear_critical_speed
 from .critical_speed import stability_map as stability_map
+from .creep_fit import CreepFit as CreepFit
+from .creep_fit import CurveContact as CurveContact
+from .creep_fit import fit_creep_law as fit_creep_law
+from .creep_fit import tkachenko_from_physical as tkachenko_from_physical
+from .creep_fit import tkachenko_physical as tkachenko_physical
 from .fit_residuals import residual_function as residual_function
 from .identification import TKACHENKO_KEYS as TKACHENKO_KEYS
 from .identification import ALL_KEYS as ALL_KEYS

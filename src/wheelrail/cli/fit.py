@@ -36,9 +36,18 @@ def cmd_fit(args) -> int:
         f"({rep['wall_s']:.1f} s), loss {rep['loss']:.6g}"
     )
     print(f"RMS errors: {errs}")
+    if rep.get("coordinates") == "physical":
+        _print_physical(rep)
+    elif rep.get("critical_speed"):
+        _print_critical(rep["critical_speed"])
     nd = rep["identifiability"]["not_determined"]
-    if nd:
+    if nd and rep.get("coordinates") == "physical":
+        print("poorly determined (standard deviation above 2 % in the natural coordinates): "
+              + "; ".join(nd))
+    elif nd:
         print("not determined by the data: " + "; ".join(nd))
+    for w in rep.get("warnings", []):
+        print(f"warning: {w}")
     outs = [v for v in rep["outputs"].values() if v]
     print("wrote " + ", ".join(outs))
     if not rep["converged"]:
@@ -48,6 +57,41 @@ def cmd_fit(args) -> int:
         )
         return 1
     return 0
+
+
+def _print_physical(rep: dict) -> None:
+    """Fitted parameters with their 95 % intervals, the creep stiffness (and Kalker's), the
+    law beyond the data and the linear critical speed before and after."""
+    print(f"{rep['law']} law, fitted parameters (95 % interval):")
+    for name, p in rep["parameters"].items():
+        lo, hi = p["ci95"]
+        tag = "" if p["free"] else "  (held)"
+        print(f"  {name:<11} {p['value']:.5g}  [{lo:.5g}, {hi:.5g}]{tag}")
+    d = rep["derived"]
+    for ax in "xy":
+        if f"slope_{ax}" in d:
+            kal = d.get(f"kalker_slope_{ax}")
+            frac = f" = {d[f'slope_{ax}'] / kal:.3f} x Kalker's" if kal else ""
+            print(f"  {ax}: creep stiffness {d[f'slope_{ax}']:.4g} per unit creepage and load"
+                  f"{frac}; peak {d[f'peak_{ax}']:.4f} at creepage {d[f'eps_peak_{ax}']:.4g}; "
+                  f"{d[f'at_large_{ax}']:.4f} at creepage 0.5")
+    alt = (rep.get("creep_stiffness") or {}).get("free_slope_alternative")
+    if alt:
+        print(f"  (with the creep stiffness free: x {alt['slope_x']:.4g}, y {alt['slope_y']:.4g}, "
+              f"RMS {alt['rms_percent_of_peak']:.2f} % of the peak)")
+    if rep.get("held_out_rms_percent_of_peak") is not None:
+        print(f"held-out points: RMS {rep['held_out_rms_percent_of_peak']:.2f} % of the peak")
+    if rep.get("critical_speed"):
+        _print_critical(rep["critical_speed"])
+
+
+def _print_critical(cs: dict) -> None:
+    def fmt(c):
+        return (f"{c['speed_m_s']:.2f} m/s ({c['speed_km_h']:.0f} km/h)"
+                if c["speed_m_s"] is not None else c["message"])
+
+    print(f"linear critical speed of the vehicle: {fmt(cs['before'])} with its own creep "
+          f"law, {fmt(cs['after'])} with the fitted one")
 
 
 def register(sub) -> None:

@@ -91,7 +91,9 @@ class AdhesionCurve:
 
     ``direction`` ("x" longitudinal, "y" lateral), ``creepage`` (dimensionless), ``adhesion``
     (tangential force / normal load), ``weight`` (≥ 0, 1 where the file has none), ``meta``
-    (metadata, lower-cased keys, string values), ``source`` (the file, or "" when built here).
+    (metadata, lower-cased keys, string values), ``source`` (the file, or "" when built here),
+    ``wheel_load`` [N] and ``speed`` [m/s] from the ``# wheel_load:`` and ``# speed:`` lines
+    (None where the file has none; Polach's law and Kalker's creep stiffness need them).
     """
 
     direction: np.ndarray
@@ -100,6 +102,8 @@ class AdhesionCurve:
     weight: np.ndarray
     meta: dict = field(default_factory=dict)
     source: str = ""
+    wheel_load: float | None = None
+    speed: float | None = None
 
     @property
     def directions(self) -> tuple[str, ...]:
@@ -271,7 +275,10 @@ def load_adhesion_curve(path, *, check_signs: bool = False) -> AdhesionCurve:
                      "direction present", line=rows[0], column="direction")
         if not np.any(weight[sel] > 0):
             tab.fail(f"every weight of direction {d} is 0", column="weight")
-    return AdhesionCurve(direction, creepage, adhesion, weight, dict(tab.meta), tab.name)
+    load = tab.meta_quantity("wheel_load", "force") if "wheel_load" in tab.meta else None
+    speed = tab.meta_quantity("speed", "speed") if "speed" in tab.meta else None
+    return AdhesionCurve(direction, creepage, adhesion, weight, dict(tab.meta), tab.name,
+                         load, speed)
 
 
 def _check_signs(tab, d, creepage, adhesion, rows, ccol, acol) -> None:

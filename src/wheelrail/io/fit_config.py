@@ -44,6 +44,7 @@ from .._util.errors import InputError
 from ..analysis import identification as idf
 from .curves import load_adhesion_curve, load_time_history
 from .fields import (
+    NONNEG,
     POS,
     check_keys,
     check_rule,
@@ -58,7 +59,8 @@ from .fields import (
 from .toml import read_toml
 from .vehicle_file import load_vehicle_ref, vehicle_path
 
-__all__ = ["FitConfigError", "FIT_KEYS", "METHODS", "load_fit_config", "update_toml_values"]
+__all__ = ["FitConfigError", "FIT_KEYS", "METHODS", "COORDINATES", "load_fit_config",
+           "update_toml_values", "replace_toml_section"]
 
 
 class FitConfigError(InputError):
@@ -66,11 +68,14 @@ class FitConfigError(InputError):
 
 
 #: keys of the ``[fit]`` section
-FIT_KEYS = ("free", "learning_rate", "max_steps", "method", "rtol", "stages", "stall_rtol",
-            "vehicle")
+FIT_KEYS = ("coordinates", "creep_stiffness", "critical_speed", "fit_creepage", "free",
+            "kalker_factor", "kalker_factor_std", "law", "learning_rate", "loss", "loss_scale",
+            "max_steps", "method", "rtol", "stages", "stall_rtol", "vehicle")
 METHODS = ("lm", "adam", "lbfgs")
-SECTIONS = ("dynamic", "fit", "quasi_static", "start")
+COORDINATES = ("physical", "coefficients")
+SECTIONS = ("contact", "dynamic", "fit", "quasi_static", "start")
 DYNAMIC_KEYS = ("dt", "histories", "signals")
+CONTACT_KEYS = ("E", "nu", "rail_head_radius", "wheel_radius")
 
 
 def _names(raw, field: str, what: str, error) -> list[str]:
@@ -184,12 +189,112 @@ def load_fit_config(path) -> dict:
             dyn_data = idf.dynamic_data(model, histories, signals=signals, dt=dt)
         except (ValueError, KeyError) as err:
             raise error(f"[dynamic] {err}") from None
-    return {"path": path, "vehicle_path": Path(vpath), "model": model, "method": method,
-            "max_steps": max_steps, "learning_rate": positive.get("learning_rate", 0.05),
+    phys = _physical_settings(fit, doc, vpath, curves, histories, start_doc, error)
+    if phys["coordinates"] == "physical" and (fit.get("free") is not None or stages):
+        raise error("[fit] free/stages: they name Tkachenko's coefficients; set [fit] "
+                    "coordinates = \"coefficients\" to use them")
+    return {**phys, "path": path, "vehicle_path": Path(vpath), "model": model, "method": method,
+            "max_steps": max_steps, "max_steps_given": "max_steps" in fit,
+            "learning_rate": positive.get("learning_rate", 0.05),
             "rtol": positive.get("rtol", 1e-8), "start": start, "space": space,
             "stall_rtol": positive.get("stall_rtol", idf.STALL_RTOL),
             "stages": stages, "curves": curves, "histories": histories,
             "quasi_static": qs_data, "dynamic": dyn_data}
+
+
+def _physical_settings(fit: dict, doc: dict, vpath, curves, histories, start_doc, error) -> dict:
+    """The keys of a fit in physical coordinates (:mod:`wheelrail.analysis.creep_fit`): law,
+    coordinates, creep stiffness, loss, held-out range and the ``[contact]`` (defaults from
+    the vehicle file: ``[geometry] r0`` and ``[creep]`` rail_head_radius, E, nu)."""
+    from ..analysis import creep_fit as cf
+
+    law = choice(fit.get("law", "tkachenko"), "[fit] law", cf.LAWS, error=error)
+    default = ("coefficients" if histories or fit.get("free") is not None or fit.get("stages")
+               or start_doc else "physical")
+    coords = choice(fit.get("coordinates", default), "[fit] coordinates", COORDINATES,
+                    error=error)
+    if law == "polach" and coords != "physical":
+        raise error("[fit] law: Polach's law is fitted in its own parameters to adhesion curves "
+                    "(coordinates = \"physical\"; no time histories, free, stages or [start])")
+    if coords == "physical" and histories:
+        raise error("[fit] coordinates: physical coordinates fit adhesion curves only; time "
+                    "histories need coordinates = \"coefficients\"")
+    mode = fit.get("creep_stiffness")
+    if mode is not None:
+        mode = choice(mode, "[fit] creep_stiffness", cf.CREEP_STIFFNESS_MODES, error=error)
+        if law == "polach":
+            raise error("[fit] creep_stiffness: applies to Tkachenko's law (Polach's creep "
+                        "stiffness is Kalker's × (k_a + k_s)/2)")
+    factor = quantity(fit.get("kalker_factor", 1.0), "[fit] kalker_factor", "dimensionless",
+                      POS, error=error)
+    factor_std = quantity(fit.get("kalker_factor_std", 0.0), "[fit] kalker_factor_std",
+                          "dimensionless", NONNEG, error=error)
+    loss = choice(fit.get("loss", "l2"), "[fit] loss", cf.LOSSES, error=error)
+    loss_scale = quantity(fit.get("loss_scale", 0.02), "[fit] loss_scale", "dimensionless", POS,
+                          error=error)
+    rng = fit.get("fit_creepage")
+    if rng is not None:
+        if not (isinstance(rng, list) and len(rng) == 2):
+            raise error(f"[fit] fit_creepage: must be [lo, hi], the creepage range fitted (the "
+                        f"rest is held out; got {shown(rng)})")
+        rng = [quantity(v, f"[fit] fit_creepage[{i}]", "dimensionless", (0.0, 1.0), error=error)
+               for i, v in enumerate(rng)]
+        if not rng[0] < rng[1]:
+            raise error(f"[fit] fit_creepage: lo must be below hi (got {shown(fit['fit_creepage'])})")
+    crit = fit.get("critical_speed", True)
+    if not isinstance(crit, bool):
+        raise error(f"[fit] critical_speed: must be true or false (got {shown(crit)})")
+    vdoc = read_toml(Path(vpath), FitConfigError)
+    vcreep = vdoc.get("creep", {}) if isinstance(vdoc.get("creep"), dict) else {}
+    vgeo = vdoc.get("geometry", {}) if isinstance(vdoc.get("geometry"), dict) else {}
+    con = table(doc, "contact", error=error) or {}
+    check_keys(con, "[contact]", CONTACT_KEYS, error=error)
+    defaults = {"wheel_radius": vgeo.get("r0", "460 mm"),
+                "rail_head_radius": vcreep.get("rail_head_radius", "300 mm"),
+                "E": vcreep.get("E", "210 GPa"), "nu": vcreep.get("nu", 0.28)}
+    dims = {"wheel_radius": ("length", POS), "rail_head_radius": ("length", POS),
+            "E": ("pressure", POS), "nu": ("dimensionless", (0.0, 0.5))}
+    vals = {}
+    for key, (dim, rule) in dims.items():
+        where = f"[contact] {key}" if key in con else f"[contact] {key} (from the vehicle file)"
+        vals[key] = quantity(con.get(key, defaults[key]), where, dim, rule, error=error,
+                             plausible="geometry.r0" if key == "wheel_radius" else None)
+    contact = cf.CurveContact(vals["wheel_radius"], vals["rail_head_radius"], vals["E"], vals["nu"])
+    if coords == "physical" and (law == "polach" or mode in ("polach", "kalker")):
+        need = ("wheel_load", "speed") if (law == "polach" or mode == "polach") else ("wheel_load",)
+        for c in curves:
+            missing = [k for k in need if getattr(c, k) is None]
+            if missing:
+                what = "Polach's law" if law == "polach" else f"creep_stiffness = \"{mode}\""
+                raise error(f"[quasi_static] curves: {c.source}: {what} needs the curve's "
+                            + " and ".join(f"'# {k}:'" for k in missing) + " line")
+    return {"law": law, "coordinates": coords, "coordinates_explicit": "coordinates" in fit,
+            "creep_stiffness": mode, "kalker_factor": factor,
+            "kalker_factor_std": factor_std, "loss": loss, "loss_scale": loss_scale,
+            "fit_creepage": rng, "critical_speed": crit, "contact": contact}
+
+
+def replace_toml_section(text: str, section: str, body: str) -> str:
+    """Replace the body of ``[section]`` (everything between its header and the next header,
+    comments included) by ``body``; the section is appended where the text has none."""
+    lines = text.splitlines(keepends=True)
+    start = end = None
+    for i, line in enumerate(lines):
+        head = re.match(r"^\s*\[([^\]]+)\]", line)
+        if head:
+            if start is not None and end is None:
+                end = i
+            if head.group(1).strip() == section and start is None:
+                start = i
+    if not body.endswith("\n"):
+        body += "\n"
+    if start is None:
+        sep = "" if text.endswith("\n\n") or not text else ("\n" if text.endswith("\n") else "\n\n")
+        return text + sep + f"[{section}]\n" + body
+    if end is None:
+        end = len(lines)
+    tail = lines[end:]
+    return "".join(lines[:start + 1]) + body + ("\n" if tail else "") + "".join(tail)
 
 
 def update_toml_values(text: str, section: str, values: dict) -> str:

@@ -23,7 +23,9 @@ import numpy as np
 from .._util.files import atomic_write_all, json_safe
 from ..analysis import identification as idf
 from ..analysis.fit_residuals import residual_function
-from ..io.fit_config import FitConfigError, load_fit_config, update_toml_values  # noqa: F401
+from ..analysis import creep_fit as cf
+from ..io.fit_config import (FitConfigError, load_fit_config, replace_toml_section,  # noqa: F401
+                             update_toml_values)
 
 __all__ = ["run_fit_config"]
 
@@ -36,6 +38,14 @@ def run_fit_config(cfg, out, method=None, plot=None, progress=True, max_steps=No
     fit converged; the best point and the diagnostics are written either way)."""
     if not isinstance(cfg, dict):
         cfg = load_fit_config(cfg)
+    if cfg.get("coordinates") == "physical":
+        if method not in (None, "lm"):
+            if cfg.get("coordinates_explicit"):
+                raise FitConfigError(f"--method {method}: physical coordinates are fitted by "
+                                     "Levenberg-Marquardt (lm) only; set [fit] coordinates = "
+                                     "\"coefficients\" for adam or lbfgs")
+        elif cfg["method"] == "lm":
+            return _run_physical(cfg, out, plot, max_steps)
     if max_steps is not None:
         cfg = {**cfg, "max_steps": max_steps}
     method = method or cfg["method"]
@@ -87,11 +97,33 @@ def run_fit_config(cfg, out, method=None, plot=None, progress=True, max_steps=No
                  "histories": [str(h.source) for h in cfg["histories"]]},
     }
     out = Path(out)
-    creep = {k: values[k] for k in idf.TKACHENKO_KEYS}
-    text = cfg["vehicle_path"].read_text()
-    text = update_toml_values(text, "creep", creep)
+    flags = _bound_flags(res.values, space.free)
+    report["flags"] = flags
+    report["warnings"] = [f"{f['parameter']} = {f['value']:.4g} is at its {f['side']} bound "
+                          f"{f['bound']:.4g}: the data do not hold it inside the range"
+                          for f in flags]
+    errs = [v["rms_percent_of_peak"] for v in report["errors"].values()
+            if v.get("rms_percent_of_peak") is not None]
+    sig = [v["rms_percent_of_signal_rms"] for v in report["errors"].values()
+           if v.get("rms_percent_of_signal_rms") is not None]
+    data = ", ".join(Path(str(x)).name for x in report["data"]["curves"] + report["data"]["histories"])
+    rms_text = "; ".join(([f"RMS error {max(errs):.2f} % of the peak"] if errs else [])
+                         + ([f"{max(sig):.2f} % of the signal RMS"] if sig else []))
+    today = _today()
+    body_lines = [
+        f"# FITTED by wheelrail fit on {today}: Tkachenko's law (eqs. 1-3) to {data};",
+        f"# {method} on the coefficients, {rms_text or 'no error computed'} "
+        f"({'converged' if res.converged else 'NOT converged'}); gauge d = 1, max k_x = 1",
+        f"# (psi0 = peak adhesion). Intervals and checks: {out.with_suffix('.report.json').name}",
+        'law = "tkachenko"',
+    ] + [f"{k} = {values[k]:.10g}" for k in idf.TKACHENKO_KEYS]
+    text = replace_toml_section(cfg["vehicle_path"].read_text(), "creep", "\n".join(body_lines))
     if dyn is not None and "f0" in space.free:
         text = update_toml_values(text, "flange", {"f0": values["f0"]})
+    report["critical_speed"] = None
+    if cfg.get("critical_speed", True):
+        report["critical_speed"] = crit = _critical_speeds(cfg, text)
+        report["warnings"].extend(_critical_speed_warning(crit))
     report_path = out.with_suffix(".report.json")
     log_path = out.with_suffix(".log.csv")
     body = json.dumps(json_safe(report), indent=2, ensure_ascii=False)
@@ -155,3 +187,154 @@ def _log_csv(log, names) -> str:
     for e in log:
         w.writerow([e["iter"], f"{e['loss']:.10g}", *(f"{e[n]:.10g}" for n in names)])
     return buf.getvalue()
+
+
+# ---------------------------------------------------------------------------------------------
+# Adhesion curves in physical coordinates (Polach's parameters, Tkachenko's slope/peak/shape)
+# ---------------------------------------------------------------------------------------------
+
+_LAW_NAMES = {"polach": "Polach's (2005) law", "tkachenko": "Tkachenko's law (eqs. 1-3)"}
+
+
+def _run_physical(cfg: dict, out, plot, max_steps) -> dict:
+    """A fit of :mod:`wheelrail.analysis.creep_fit` and its outputs (module docstring)."""
+    import time
+
+    curves = cfg["curves"]
+    t0 = time.perf_counter()
+    steps = max_steps or (cfg["max_steps"] if cfg.get("max_steps_given") else 1000)
+    res = cf.fit_creep_law(
+        curves, [c.wheel_load for c in curves], [c.speed for c in curves], cfg["contact"],
+        law=cfg["law"], creep_stiffness=cfg["creep_stiffness"],
+        kalker_factor=cfg["kalker_factor"], kalker_factor_std=cfg["kalker_factor_std"],
+        loss=cfg["loss"], loss_scale=cfg["loss_scale"], fit_creepage=cfg["fit_creepage"],
+        max_steps=steps)
+    rep = res.report
+    wall = time.perf_counter() - t0
+    out = Path(out)
+    names = ", ".join(Path(c.source).name for c in curves)
+    conds = "; ".join(
+        f"{Path(c.source).name}"
+        + (f" at {c.wheel_load / 1e3:.4g} kN" if c.wheel_load else "")
+        + (f", {c.speed:.4g} m/s" if c.speed else "") for c in curves)
+    today = _today()
+    cs = rep["creep_stiffness"] or {}
+    if cfg["law"] == "polach":
+        body_keys = {"law": "polach", **{k: res.values[k] for k in cf.POLACH_NAMES},
+                     "rail_head_radius": cfg["contact"].rail_head_radius, "E": cfg["contact"].E,
+                     "nu": cfg["contact"].nu}
+        stiff = (f"creep stiffness = Kalker's x (k_a + k_s)/2 = "
+                 f"{res.derived['reduction_factor']:.3f}")
+    else:
+        body_keys = {"law": "tkachenko", **{k: res.coefficients[k] for k in idf.TKACHENKO_KEYS}}
+        mode = cs.get("mode", "free")
+        stiff = {"polach": "creep stiffness held at a Polach fit's",
+                 "kalker": f"creep stiffness {cs.get('reduction_factor', 1):.3g} x Kalker's"
+                           + (" (held)" if cs.get("fixed") else
+                              f" (prior, {100 * cs.get('rel_std', 0):.0f} %)"),
+                 "free": "creep stiffness free (not determined by the form)"}[mode]
+        stiff += ("; per unit load and independent of speed (gauge d = 1, max k_x = 1: psi0 is "
+                  "the peak adhesion)")
+    comment = [
+        f"# FITTED by wheelrail fit on {today}: {_LAW_NAMES[cfg['law']]} to {conds};",
+        f"# Levenberg-Marquardt in physical coordinates, loss {cfg['loss']}, RMS error "
+        f"{res.rms_percent:.2f} % of the peak ({'converged' if res.converged else 'NOT converged'});",
+        f"# {stiff}. Intervals and checks: {out.with_suffix('.report.json').name}",
+    ]
+    lines = [comment[0]] + [f"# {w}" for w in []] + comment[1:]
+    body = "\n".join(lines) + "\n" + "".join(
+        f"{k} = {json.dumps(v) if isinstance(v, str) else format(float(v), '.10g')}\n"
+        for k, v in body_keys.items())
+    text = replace_toml_section(cfg["vehicle_path"].read_text(), "creep", body)
+    crit = None
+    if cfg.get("critical_speed", True):
+        crit = _critical_speeds(cfg, text)
+        rep["warnings"].extend(_critical_speed_warning(crit))
+    report = {
+        "method": "lm", "coordinates": "physical", "law": cfg["law"],
+        "converged": res.converged, "message": rep.get("message", ""),
+        "iterations": rep["iterations"], "wall_s": wall, "loss": rep["loss"],
+        "rms_residual": rep["rms_percent_of_peak"] / 100, "stages": [],
+        "fitted": body_keys, "parameters": rep["parameters"], "derived": rep["derived"],
+        "flags": rep["flags"], "warnings": rep["warnings"], "creep_stiffness": cs,
+        "errors": rep["curves"], "held_out_rms_percent_of_peak": rep["held_out_rms_percent_of_peak"],
+        "identifiability": rep["identifiability"],
+        "contact": dict(cfg["contact"]._asdict()), "critical_speed": crit,
+        "per_unit_load": rep["per_unit_load"],
+        "data": {"curves": [str(c.source) for c in curves], "histories": []},
+        "provenance": {"date": today, "files": names},
+    }
+    report_path = out.with_suffix(".report.json")
+    log_path = out.with_suffix(".log.csv")
+    payload = json.dumps(json_safe(report), indent=2, ensure_ascii=False)
+    log_text = "iter,loss\n" + f"{rep['iterations']},{rep['loss']:.10g}\n"
+    image = None
+    if plot:
+        from ..plotting.figures import render
+        from ..plotting.fit import plot_curve_fit
+
+        fig = plot_curve_fit(cfg["law"], res.values, curves, cfg["contact"],
+                             cfg["fit_creepage"], res.rms_percent)
+        image = render(fig, format=Path(plot).suffix[1:] or "png", dpi=120)
+    writes = [(out, lambda fh: fh.write(text), "w"),
+              (report_path, lambda fh: fh.write(payload + "\n"), "w"),
+              (log_path, lambda fh: fh.write(log_text), "w")]
+    if image is not None:
+        writes.append((plot, lambda fh: fh.write(image), "wb"))
+    atomic_write_all(writes)
+    report["outputs"] = {"vehicle": str(out), "report": str(report_path), "log": str(log_path),
+                         "plot": str(plot) if plot else None}
+    return report
+
+
+def _today() -> str:
+    import datetime
+
+    return datetime.date.today().isoformat()
+
+
+def _bound_flags(values: dict, free) -> list[dict]:
+    """Free coefficients within 1 % of the width of their range from a bound
+    (:data:`wheelrail.analysis.identification.BOUNDS`; a positive one below 1e-8: at 0)."""
+    out = []
+    for n in free:
+        v = float(values[n])
+        if n in idf.BOUNDS:
+            lo, hi = idf.BOUNDS[n]
+            frac = (v - lo) / (hi - lo)
+            if frac < 0.01 or frac > 0.99:
+                out.append({"parameter": n, "value": v, "bound": lo if frac < 0.01 else hi,
+                            "side": "lower" if frac < 0.01 else "upper"})
+        elif v < 1e-8:
+            out.append({"parameter": n, "value": v, "bound": 0.0, "side": "lower"})
+    return out
+
+
+def _critical_speed_warning(crit: dict) -> list[str]:
+    b, a = crit["before"]["speed_m_s"], crit["after"]["speed_m_s"]
+    if b is not None and a is not None and abs(a / b - 1) > 0.1:
+        return [f"the fitted law moves the vehicle's linear critical speed from {b:.2f} to "
+                f"{a:.2f} m/s ({100 * (a / b - 1):+.0f} %)"]
+    if (b is None) != (a is None):
+        return [f"the fitted law changes the vehicle's linear critical speed: "
+                f"{crit['before']['message']} -> {crit['after']['message']}"]
+    return []
+
+
+def _critical_speeds(cfg: dict, fitted_text: str) -> dict:
+    """The vehicle's linear critical speed with its own creep law and with the fitted one."""
+    import tomllib
+
+    from ..dynamics.stability import critical_speed
+    from ..io.vehicle_file import vehicle_from_dict
+
+    after_model = vehicle_from_dict(tomllib.loads(fitted_text), base_dir=cfg["vehicle_path"].parent)
+    out = {}
+    for key, model in (("before", cfg["model"]), ("after", after_model)):
+        c = critical_speed(model)
+        out[key] = {"speed_m_s": c.speed if c.found else None,
+                    "speed_km_h": c.speed * 3.6 if c.found else None,
+                    "frequency_hz": c.frequency if c.found else None, "message": c.message}
+    out["note"] = ("linear critical speed (eigenvalues about the centred run); the nonlinear "
+                   "one: wheelrail critical-speed VEHICLE --method continuation")
+    return out

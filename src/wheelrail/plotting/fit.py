@@ -11,7 +11,7 @@ import numpy as np
 
 from ..analysis.identification import law_from
 
-__all__ = ["plot_fit"]
+__all__ = ["plot_fit", "plot_curve_fit"]
 
 
 def plot_fit(values: dict, curves=(), histories=(), dynamic=None, simulated=None):
@@ -62,5 +62,71 @@ def plot_fit(values: dict, curves=(), histories=(), dynamic=None, simulated=None
             ax_.legend(fontsize=8)
     for ax_ in axes.ravel()[n:]:
         ax_.set_visible(False)
+    fig.tight_layout()
+    return fig
+
+
+def plot_curve_fit(law: str, values: dict, curves, contact, fit_creepage=None, rms=None):
+    """Adhesion curves against a fit in physical coordinates
+    (:mod:`wheelrail.analysis.creep_fit`): per curve (its load and speed) and direction, the
+    data and the fitted law on a linear and on a logarithmic creepage axis, the residuals in %
+    of the peak below; marker area ∝ weight, held-out points (``fit_creepage``) hollow; the
+    RMS error in the title."""
+    import matplotlib.pyplot as plt
+
+    from ..analysis import creep_fit as cf
+    from . import figures  # noqa: F401  (Agg backend)
+
+    panels = [(i, c, d) for i, c in enumerate(curves) for d in c.directions]
+    nrow = len(panels)
+    fig, axes = plt.subplots(2 * nrow, 2, figsize=(9.0, 3.6 * nrow), squeeze=False,
+                             gridspec_kw={"height_ratios": [3, 1] * nrow})
+    p = {k: jnp.asarray(v) for k, v in values.items()}
+    for row, (i, c, d) in enumerate(panels):
+        s, a, w = c.select(d)
+        s = np.asarray(s, float)
+        smax = max(float(np.max(np.abs(s))), 1e-3)
+        grid = np.concatenate([np.geomspace(1e-5, smax, 300)])
+        load = c.wheel_load if c.wheel_load else float("nan")
+        speed = c.speed if c.speed else float("nan")
+        model = np.asarray(cf.law_adhesion(law, p, cf.curve_points(
+            [type(c)(np.array([d] * grid.size), grid, np.zeros(grid.size), np.ones(grid.size))],
+            [load], [speed], contact)))
+        at = np.asarray(cf.law_adhesion(law, p, cf.curve_points(
+            [type(c)(np.array([d] * s.size), s, np.asarray(a, float), np.ones(s.size))],
+            [load], [speed], contact)))
+        peak = float(np.max(np.abs(a)))
+        held = np.zeros(s.size, bool)
+        if fit_creepage is not None:
+            held = (np.abs(s) < fit_creepage[0]) | (np.abs(s) > fit_creepage[1])
+        size = 4 + 12 * np.asarray(w, float) / max(float(np.max(w)), 1e-12)
+        cond = ", ".join(x for x in (f"{load / 1e3:.4g} kN" if np.isfinite(load) else "",
+                                      f"{speed * 3.6:.4g} km/h" if np.isfinite(speed) else "") if x)
+        for col, logx in enumerate((False, True)):
+            ax_ = axes[2 * row, col]
+            pos = s > 0 if logx else np.ones(s.size, bool)
+            ax_.scatter(s[pos & ~held], np.asarray(a)[pos & ~held], s=size[pos & ~held], c="k",
+                        label="data")
+            if np.any(held & pos):
+                ax_.scatter(s[pos & held], np.asarray(a)[pos & held], s=size[pos & held],
+                            facecolors="none", edgecolors="k", label="held out")
+            ax_.plot(grid, model, "C3-", label=f"{law} fit")
+            if logx:
+                ax_.set_xscale("log")
+            ax_.set_ylabel("adhesion coefficient F/Q")
+            ax_.grid(alpha=0.3)
+            title = f"{Path(c.source).stem or 'curve'} ({d}{', ' + cond if cond else ''})"
+            ax_.set_title(title + (f", RMS {rms:.2f} % of peak" if rms is not None else ""),
+                          fontsize=8)
+            if col == 0:
+                ax_.legend(fontsize=7)
+            rx = axes[2 * row + 1, col]
+            rx.axhline(0.0, color="0.5", lw=0.8)
+            rx.plot(s[pos], 100 * (at[pos] - np.asarray(a)[pos]) / peak, "k.", ms=3)
+            if logx:
+                rx.set_xscale("log")
+            rx.set_xlabel(f"creepage ε_{d}" + (" (log)" if logx else ""))
+            rx.set_ylabel("fit − data [% peak]", fontsize=7)
+            rx.grid(alpha=0.3)
     fig.tight_layout()
     return fig
