@@ -279,3 +279,81 @@ def test_polach_needs_load_and_speed(tmp_path, capsys):
     rc = main(["fit", str(p), "--out", str(tmp_path / "f.toml"), "--quiet"])
     err = capsys.readouterr().err.strip()
     assert rc == 2 and "bare.csv" in err and "wheel_load" in err and "speed" in err, err
+
+
+def test_tkachenko_slope_is_the_laws_own_derivative():
+    """The coordinate slope_x against a central difference of the law's adhesion at 1e-4
+    creepage (g > 1, so the law is linear to O(ε) there and the smooth |ε| is negligible)."""
+    p = {"slope_x": 80.0, "peak_x": 0.35, "eps_peak_x": 0.03, "g_x": 1.6, "u_x": 0.1,
+         "slope_y": 70.0, "peak_y": 0.33, "eps_peak_y": 0.035, "g_y": 1.4, "u_y": 0.1}
+    c = cf.tkachenko_from_physical({k: np.asarray(v) for k, v in p.items()})
+    law = wr.TkachenkoLaw(**{k: np.asarray(float(c[k])) for k in wr.TKACHENKO_KEYS})
+    h = 1e-7
+    for d, k in (("x", law.kx), ("y", law.ky)):
+        slope = float(c["psi0"]) * (float(k(np.asarray(h))) - float(k(np.asarray(-h)))) / (2 * h)
+        assert slope == pytest.approx(p[f"slope_{d}"], rel=1e-3), d
+
+
+def test_cauchy_loss_with_held_out_points_stays_finite():
+    """Held-out points have residual 0: the robust transforms must keep the Jacobian finite."""
+    r = cf.fit_creep_law([synthetic(USER, seed=5)], [100e3], [10.0], CONTACT, law="polach",
+                         loss="cauchy", fit_creepage=[0.0, 0.1])
+    assert r.converged and np.isfinite(r.rms_percent)
+    assert all(np.isfinite(v) for v in r.values.values())
+    assert abs(r.values["k_a"] / USER["k_a"] - 1) < 0.05
+
+
+def test_one_direction_only_and_negative_creepages():
+    """Curves with x data only: the y law follows x with Kalker's c22/c11 on the slope, and a
+    warning says so. Creepages and adhesions mirrored to negative values give the same fit
+    (the laws are odd)."""
+    c = synthetic(USER, seed=6)
+    sel = c.direction == "x"
+    cx = AdhesionCurve(c.direction[sel], c.creepage[sel], c.adhesion[sel], c.weight[sel],
+                       wheel_load=100e3, speed=10.0)
+    r = cf.fit_creep_law([cx], [100e3], [10.0], CONTACT)
+    assert any("no y data" in w for w in r.warnings)
+    _, _, c11, c22, _ = CONTACT.ellipse(100e3)
+    assert r.values["slope_y"] / r.values["slope_x"] == pytest.approx(c22 / c11, rel=1e-9)
+    assert r.values["peak_y"] == pytest.approx(r.values["peak_x"], rel=1e-12)
+    neg = AdhesionCurve(cx.direction, -cx.creepage, -cx.adhesion, cx.weight,
+                        wheel_load=100e3, speed=10.0)
+    for law in ("polach", "tkachenko"):
+        a = cf.fit_creep_law([cx], [100e3], [10.0], CONTACT, law=law)
+        b = cf.fit_creep_law([neg], [100e3], [10.0], CONTACT, law=law)
+        for k in a.values:
+            assert b.values[k] == pytest.approx(a.values[k], rel=1e-6, abs=1e-9), (law, k)
+
+
+def test_kalker_needs_the_load_only():
+    c = synthetic(USER, seed=7)
+    r = cf.fit_creep_law([c], [100e3], [None], CONTACT, creep_stiffness="kalker",
+                         kalker_factor=0.425)
+    kx, _ = cf.kalker_slopes(CONTACT, 100e3)
+    assert r.values["slope_x"] == pytest.approx(0.425 * kx, rel=1e-9)
+
+
+@pytest.mark.parametrize("body,argv,frag", [
+    ('law = "polach"\n', ["--method", "adam"], "method adam"),
+    ('coordinates = "physical"\nmethod = "lbfgs"\n', [], "method lbfgs"),
+])
+def test_physical_fits_refuse_other_optimisers(tmp_path, capsys, body, argv, frag):
+    from wheelrail.cli import main
+
+    cfg = _config(tmp_path, body)
+    rc = main(["fit", str(cfg), "--out", str(tmp_path / "f.toml"), "--quiet", *argv])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and frag in err and err.count("\n") == 0, err
+
+
+def test_replace_toml_section_keeps_arrays_and_the_next_sections_comments():
+    from wheelrail.io.fit_config import replace_toml_section
+
+    text = ('[geometry]\nr0 = 0.46\n\n[creep]\nlaw = "tkachenko"\nx = [\n  [0.0, 1.0],\n]\n'
+            "# about the flange\n[flange]\nf0 = 0.25\n")
+    out = replace_toml_section(text, "creep", "# new\nlaw = \"polach\"\n")
+    doc = tomllib.loads(out)
+    assert doc["creep"] == {"law": "polach"} and doc["flange"]["f0"] == 0.25
+    assert "# about the flange\n[flange]" in out and doc["geometry"]["r0"] == 0.46
+    assert tomllib.loads(replace_toml_section("[a]\nb = 1\n", "creep", "law = \"x\"\n"))[
+        "creep"] == {"law": "x"}

@@ -417,11 +417,18 @@ def _tk_curves_np(coeffs, grid):
 
 def _robust(r, kind, delta):
     """Residual transformed so that ½ r̃² = ρ(r): 0 = l2, 1 = Huber, 2 = Cauchy."""
+    # double-where throughout: a residual of exactly 0 (held-out and weight-0 points) must
+    # give finite derivatives in forward and reverse mode, in the branches not taken too
     ar = jnp.abs(r)
-    huber = jnp.where(ar <= delta, r, jnp.sign(r) * jnp.sqrt(jnp.maximum(
-        2.0 * delta * ar - delta * delta, 0.0)))
-    cauchy = jnp.sign(r) * delta * jnp.sqrt(jnp.log1p((r / delta) ** 2))
-    return jnp.select([kind == 1, kind == 2], [huber, cauchy], r)
+    big = ar > delta
+    ar_big = jnp.where(big, ar, 2.0 * delta)
+    huber = jnp.where(big, jnp.sign(r) * jnp.sqrt(2.0 * delta * ar_big - delta * delta), r)
+    x = (r / delta) ** 2
+    small = x < 1e-8
+    x_s = jnp.where(small, 1.0, x)
+    ratio = jnp.where(small, 1.0 - 0.5 * x, jnp.log1p(x_s) / x_s)  # log1p(x)/x
+    cauchy = r * jnp.sqrt(ratio)
+    return jnp.where(kind == 1, huber, jnp.where(kind == 2, cauchy, r))
 
 
 def _residuals(z, args, law):
@@ -485,22 +492,23 @@ def _minimise(law, z0, args, max_steps, rtol, atol):
     """Levenberg–Marquardt in calls of :data:`CHUNK` iterations (one compiled program):
     ``(z, converged, iterations, message)``."""
     z, n, prev = z0, 0, None
-    while n < max_steps:
-        steps = min(CHUNK, max_steps - n)
-        z_new, ok, k = _solve_jit(law, z, args, steps, float(rtol), float(atol))
+    log = []
+    while n < max_steps:  # whole chunks: one compiled program whatever max_steps is
+        z_new, ok, k = _solve_jit(law, z, args, CHUNK, float(rtol), float(atol))
         r, _ = _JAC[law](z_new, args)
         loss = 0.5 * float(jnp.sum(r * r))
         n += int(k)
+        log.append((n, loss))
         if not np.isfinite(loss):
-            return z, False, n, "stopped: non-finite loss"
+            return z, False, n, "stopped: non-finite loss", log
         z = z_new
         if bool(ok):
-            return z, True, n, "converged"
+            return z, True, n, "converged", log
         if prev is not None and prev - loss <= STALL_RTOL * prev:
-            return z, True, n, (f"converged (loss changed by less than {STALL_RTOL:g} relative "
-                                f"over {CHUNK} iterations)")
+            return z, True, n, (f"converged (the loss stalled: it changed by less than "
+                                f"{STALL_RTOL:g} relative over {CHUNK} iterations)"), log
         prev = loss
-    return z, False, n, f"not converged in {max_steps} iterations"
+    return z, False, n, f"not converged in {n} iterations", log
 
 
 # ---------------------------------------------------------------------------------------------
@@ -512,7 +520,8 @@ def _data_peak(pts: CurvePoints, is_x: bool):
     if not np.any(sel):
         return None
     eps = np.asarray(pts.creepage)[sel]
-    adh = np.asarray(pts.adhesion)[sel]
+    adh = np.asarray(pts.adhesion)[sel] * np.sign(eps)  # the law is odd: fold onto ε > 0
+    eps = np.abs(eps)
     i = int(np.argmax(adh))
     small = (eps > 0) & (adh < 0.4 * adh[i])
     slope = float(np.median(adh[small] / eps[small])) if np.any(small) else 2 * adh[i] / eps[i]
@@ -559,7 +568,7 @@ def _tk_start(pts: CurvePoints, slope_prior=None):
 def _polach_start(pts: CurvePoints):
     """Polach start values: μ0 above the data's peak, a grid search for the reduction factors,
     A and B."""
-    peak = float(np.max(np.asarray(pts.adhesion)))
+    peak = float(np.max(np.asarray(pts.adhesion) * np.sign(np.asarray(pts.creepage))))
     cands = [{"k_a": k_a, "k_s": k_a * ratio, "mu0": min(peak * 1.2, 0.95), "A": A, "B": B}
              for k_a in (0.2, 0.5, 0.8) for ratio in (0.2, 0.5, 0.9) for A in (0.2, 0.4, 0.7)
              for B in (0.1, 0.3, 1.0)]
@@ -635,7 +644,8 @@ def fit_creep_law(curves, loads, speeds, contact: CurveContact, law: str = "tkac
         if mode not in CREEP_STIFFNESS_MODES:
             raise ValueError(f"creep_stiffness: unknown '{mode}' (known: "
                              f"{', '.join(CREEP_STIFFNESS_MODES)})")
-        q_mean = float(np.mean(loads)) if known else math.nan
+        loads_ok = all(math.isfinite(q) and q > 0 for q in loads)
+        q_mean = float(np.mean(loads)) if loads_ok else math.nan
         slope_prior, rel_std, fixed = None, 0.0, False
         if mode == "polach":
             if not known:
@@ -654,8 +664,12 @@ def fit_creep_law(curves, loads, speeds, contact: CurveContact, law: str = "tkac
                           "polach_fit": {k: aux.values[k] for k in POLACH_NAMES},
                           "polach_ci95": {k: aux.intervals[k] for k in POLACH_NAMES},
                           "polach_flags": aux.flags,
-                          "polach_rms_percent": aux.rms_percent}
+                          "polach_rms_percent": aux.rms_percent,
+                          "polach_converged": aux.converged}
             warnings.extend(f"Polach fit of the creep stiffness: {w}" for w in aux.warnings)
+            if not aux.converged:
+                warnings.append("the Polach fit behind the held creep stiffness did not converge "
+                                f"({aux.report['message']}): the stiffness is its best point")
         elif mode == "kalker":
             if not math.isfinite(q_mean):
                 raise ValueError("creep_stiffness = \"kalker\" needs every curve's wheel load "
@@ -677,6 +691,14 @@ def fit_creep_law(curves, loads, speeds, contact: CurveContact, law: str = "tkac
         free = jnp.ones(10, bool)
         if fixed:
             free = free.at[jnp.array([0, 5])].set(False)
+        present = {d: bool(np.any(np.asarray(pts.is_x) == (d == "x"))) for d in "xy"}
+        missing = [d for d in "xy" if not present[d]]
+        for d in missing:  # no data in this direction: its law follows the other one's
+            i = 5 * "xy".index(d)
+            free = free.at[i:i + 5].set(False)
+            warnings.append(f"no {d} data: the {d} law is the fitted "
+                            f"{'y' if d == 'x' else 'x'} one with its creep stiffness scaled "
+                            "by Kalker's c22/c11 (c11/c22)")
         sigma_hat = noise_level(curves)
         if slope_prior is not None and not fixed:
             pw = sigma_hat / rel_std
@@ -690,13 +712,19 @@ def fit_creep_law(curves, loads, speeds, contact: CurveContact, law: str = "tkac
                 prior_info["slope_prior"] = slope_prior
     z_fixed = z0
     args = (pts, free, z_fixed, prior, kind, delta)
-    z, ok, nsteps, message = _minimise(law, z0, args, int(max_steps), rtol, atol)
+    z, ok, nsteps, message, log = _minimise(law, z0, args, int(max_steps), rtol, atol)
     z = jnp.where(free, z, z_fixed)
+    if law == "tkachenko" and missing:
+        _, _, c11, c22, _ = contact.ellipse(float(np.nanmean(loads)) if known else 1e5)
+        d = missing[0]
+        src, dst = (5, 0) if d == "x" else (0, 5)
+        ratio = math.log(c11 / c22) if d == "x" else math.log(c22 / c11)
+        z = z.at[dst:dst + 5].set(z[src:src + 5]).at[dst].add(ratio)
     if law == "tkachenko" and prior_info["mode"] != "free":
         # the free-slope alternative, for the trade-off in the report (same compiled solve)
         args_free = (pts, jnp.ones(10, bool), z_fixed, (jnp.asarray(0.0), jnp.zeros(2)), kind,
                      delta)
-        z_alt, ok_alt, _, _ = _minimise(law, z, args_free, int(max_steps), rtol, atol)
+        z_alt, ok_alt, _, _, _ = _minimise(law, z, args_free, int(max_steps), rtol, atol)
         p_alt = _tk_phys(z_alt)
         f_alt = np.asarray(_law_adhesion_jit("tkachenko", p_alt, pts))
         e_alt = ((f_alt - np.asarray(pts.adhesion)) / np.asarray(pts.scale))[~pts.held_out]
@@ -707,6 +735,7 @@ def fit_creep_law(curves, loads, speeds, contact: CurveContact, law: str = "tkac
     out = _report(law, names, z, bool(ok), int(nsteps), args, pts, curves, contact, warnings,
                   prior_info, loss)
     out.report["message"] = message
+    out.report["log"] = [{"iter": i, "loss": v} for i, v in log]
     return out
 
 
@@ -733,12 +762,23 @@ def _report(law, names, z, ok, nsteps, args, pts, curves, contact, warnings, pri
     values = {k: float(v) for k, v in phys(z).items()}
     intervals, std, flags = {}, {}, []
     gn = np.asarray(_natural_jac(law, z))
+    # free parameters that move along a dropped (null) direction are not determined: their
+    # variance is unbounded, not the 0 of the pseudo-inverse
+    null_load = np.zeros(z.size)
+    if np.any(~keep):
+        null_load[idx] = np.max(np.abs(vt[~keep]), axis=0)
     for i_n, n in enumerate(names):
         g = gn[i_n]
         sd = float(np.sqrt(max(g @ cov @ g, 0.0)))
+        if np.any(np.abs(g) * null_load > 1e-3 * np.max(np.abs(g))):
+            sd = math.inf
         t = float(_to_natural(n, values[n]))
         std[n] = sd
-        intervals[n] = [_from_natural(n, t - 1.96 * sd), _from_natural(n, t + 1.96 * sd)]
+        if math.isinf(sd):
+            kind_n = _NATURAL[n]
+            intervals[n] = [0.0, math.inf] if kind_n[0] == "log" else [kind_n[1], kind_n[2]]
+        else:
+            intervals[n] = [_from_natural(n, t - 1.96 * sd), _from_natural(n, t + 1.96 * sd)]
         kind_n = _NATURAL[n]
         if kind_n[0] == "logit":
             lo, hi = kind_n[1], kind_n[2]
@@ -795,17 +835,17 @@ def _report(law, names, z, ok, nsteps, args, pts, curves, contact, warnings, pri
                 warnings.append(f"{d}: the law's peak {derived[f'peak_{d}']:.4f} differs from "
                                 f"the coordinate peak_{d} = {values[f'peak_{d}']:.4f} (a floored "
                                 "coefficient: the shape asked for has a pole)")
-        for d in "xy":
-            at = derived[f"at_large_{d}"]
-            pk = derived[f"peak_{d}"]
-            if at < LARGE_CREEPAGE_FRACTION * pk:
-                warnings.append(f"{d}: beyond the data the fitted adhesion falls to {at:.4f} at "
-                                f"creepage {CHECK_CREEPAGE} ({100 * at / pk:.0f} % of its peak; "
-                                f"below {100 * LARGE_CREEPAGE_FRACTION:.0f} %)")
+    for d in "xy":
+        at = derived[f"at_large_{d}"]
+        pk = derived[f"peak_{d}"]
+        if at < LARGE_CREEPAGE_FRACTION * pk:
+            warnings.append(f"{d}: beyond the data the fitted adhesion falls to {at:.4f} at "
+                            f"creepage {CHECK_CREEPAGE} ({100 * at / pk:.0f} % of its peak; "
+                            f"below {100 * LARGE_CREEPAGE_FRACTION:.0f} %)")
     warnings.extend(_monotone_warnings(law, values, coeffs, pts))
     f = np.asarray(_law_adhesion_jit(law, {k: jnp.asarray(v) for k, v in values.items()}, pts))
     err = (f - np.asarray(pts.adhesion)) / np.asarray(pts.scale)
-    used = ~pts.held_out
+    used = ~pts.held_out & (np.asarray(pts.weight) > 0)  # the points fitted
     rms = 100 * float(np.sqrt(np.mean(err[used] ** 2)))
     per_curve = {}
     for i, c in enumerate(curves):
@@ -815,10 +855,16 @@ def _report(law, names, z, ok, nsteps, args, pts, curves, contact, warnings, pri
                 continue
             e = err[sel]
             ho = pts.held_out[sel]
-            key = f"{getattr(c, 'source', '') and str(c.source).split('/')[-1] or i}:{ax}"
+            fit_pts = used[sel]
+            name = str(getattr(c, "source", "") or "").replace("\\", "/").split("/")[-1] or str(i)
+            key = f"{name}:{ax}"
+            if key in per_curve:  # two curves of the same file name
+                key = f"{name}[{i}]:{ax}"
             per_curve[key] = {
-                "rms_percent_of_peak": 100 * float(np.sqrt(np.mean(e[~ho] ** 2))) if np.any(~ho) else None,
-                "max_percent_of_peak": 100 * float(np.max(np.abs(e[~ho]))) if np.any(~ho) else None,
+                "rms_percent_of_peak": (100 * float(np.sqrt(np.mean(e[fit_pts] ** 2)))
+                                        if np.any(fit_pts) else None),
+                "max_percent_of_peak": (100 * float(np.max(np.abs(e[fit_pts])))
+                                        if np.any(fit_pts) else None),
                 "held_out_rms_percent_of_peak": (100 * float(np.sqrt(np.mean(e[ho] ** 2)))
                                                  if np.any(ho) else None),
                 "n_points": int(np.sum(sel)), "n_held_out": int(np.sum(ho)),
@@ -836,7 +882,7 @@ def _report(law, names, z, ok, nsteps, args, pts, curves, contact, warnings, pri
                        for i, n in enumerate(names)},
         "coefficients": coeffs, "derived": derived, "flags": flags, "warnings": list(warnings),
         "creep_stiffness": prior_info, "sigma": math.sqrt(sigma2), "directions": directions,
-        "loss": 0.5 * float(np.sum(r * r)),
+        "loss": 0.5 * float(np.sum(r * r)), "n_residuals": m,
         "identifiability": {
             "singular_values": [float(x) for x in s], "directions": directions,
             "identifiable": [d["combination"] for d in directions if d["label"] == "identifiable"],

@@ -124,6 +124,7 @@ def register(sub) -> None:
         "--max-steps",
         type=count("--max-steps", 1),
         default=None,
-        help="iteration limit (default: the config's, else 300)",
+        help="iteration limit (default: the config's, else 300; 1000 for adhesion curves in "
+        "physical coordinates)",
     )
     ft.add_argument("--quiet", action="store_true", help="no progress bar")

@@ -278,13 +278,15 @@ def replace_toml_section(text: str, section: str, body: str) -> str:
     """Replace the body of ``[section]`` (everything between its header and the next header,
     comments included) by ``body``; the section is appended where the text has none."""
     lines = text.splitlines(keepends=True)
+    # a table header alone on its line (an array value like [0.0, 1.0] has commas or numbers)
+    header = re.compile(r"^\s*\[\s*([A-Za-z_][A-Za-z0-9_.\-]*)\s*\]\s*(#.*)?$")
     start = end = None
     for i, line in enumerate(lines):
-        head = re.match(r"^\s*\[([^\]]+)\]", line)
+        head = header.match(line.rstrip("\r\n"))
         if head:
             if start is not None and end is None:
                 end = i
-            if head.group(1).strip() == section and start is None:
+            if head.group(1) == section and start is None:
                 start = i
     if not body.endswith("\n"):
         body += "\n"
@@ -293,7 +295,11 @@ def replace_toml_section(text: str, section: str, body: str) -> str:
         return text + sep + f"[{section}]\n" + body
     if end is None:
         end = len(lines)
-    tail = lines[end:]
+    # comment lines right above the next header belong to it: keep them
+    keep_from = end
+    while keep_from > start + 1 and lines[keep_from - 1].lstrip().startswith("#"):
+        keep_from -= 1
+    tail = lines[keep_from:]
     return "".join(lines[:start + 1]) + body + ("\n" if tail else "") + "".join(tail)
 
 

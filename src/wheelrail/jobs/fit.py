@@ -39,13 +39,16 @@ def run_fit_config(cfg, out, method=None, plot=None, progress=True, max_steps=No
     if not isinstance(cfg, dict):
         cfg = load_fit_config(cfg)
     if cfg.get("coordinates") == "physical":
-        if method not in (None, "lm"):
-            if cfg.get("coordinates_explicit"):
-                raise FitConfigError(f"--method {method}: physical coordinates are fitted by "
-                                     "Levenberg-Marquardt (lm) only; set [fit] coordinates = "
-                                     "\"coefficients\" for adam or lbfgs")
-        elif cfg["method"] == "lm":
+        chosen = method or cfg["method"]
+        if chosen == "lm":
             return _run_physical(cfg, out, plot, max_steps)
+        if cfg.get("coordinates_explicit") or cfg.get("law") == "polach":
+            what = ("Polach's law" if cfg.get("law") == "polach" else "physical coordinates")
+            raise FitConfigError(f"method {chosen}: {what} are fitted by Levenberg-Marquardt "
+                                 "(lm) only; adam and lbfgs fit Tkachenko's coefficients "
+                                 "(coordinates = \"coefficients\")")
+        # adam/lbfgs on adhesion curves with the coordinates left to their default: the
+        # coefficient fit (the report's "coordinates" says so)
     if max_steps is not None:
         cfg = {**cfg, "max_steps": max_steps}
     method = method or cfg["method"]
@@ -113,7 +116,7 @@ def run_fit_config(cfg, out, method=None, plot=None, progress=True, max_steps=No
     body_lines = [
         f"# FITTED by wheelrail fit on {today}: Tkachenko's law (eqs. 1-3) to {data};",
         f"# {method} on the coefficients, {rms_text or 'no error computed'} "
-        f"({'converged' if res.converged else 'NOT converged'}); gauge d = 1, max k_x = 1",
+        f"({_state(res.converged, res.message)}); gauge d = 1, max k_x = 1",
         f"# (psi0 = peak adhesion). Intervals and checks: {out.with_suffix('.report.json').name}",
         'law = "tkachenko"',
     ] + [f"{k} = {values[k]:.10g}" for k in idf.TKACHENKO_KEYS]
@@ -208,9 +211,24 @@ def _run_physical(cfg: dict, out, plot, max_steps) -> dict:
         law=cfg["law"], creep_stiffness=cfg["creep_stiffness"],
         kalker_factor=cfg["kalker_factor"], kalker_factor_std=cfg["kalker_factor_std"],
         loss=cfg["loss"], loss_scale=cfg["loss_scale"], fit_creepage=cfg["fit_creepage"],
-        max_steps=steps)
+        max_steps=steps, rtol=cfg["rtol"], atol=cfg["rtol"] * 1e-2)
     rep = res.report
     wall = time.perf_counter() - t0
+    r0 = float(cfg["model"].geometry.r0) if hasattr(cfg["model"].geometry, "r0") else None
+    if r0 is not None and abs(cfg["contact"].wheel_radius / r0 - 1) > 0.01:
+        rep["warnings"].append(
+            f"the curves' wheel radius {1e3 * cfg['contact'].wheel_radius:.0f} mm is not the "
+            f"vehicle's r0 {1e3 * r0:.0f} mm: "
+            + ("the vehicle's Polach law takes its ellipse from its own r0 and wheel load"
+               if cfg["law"] == "polach" else "Kalker's stiffness differs there"))
+    q_v = _vehicle_wheel_load(cfg["model"])
+    loads = [c.wheel_load for c in curves if c.wheel_load]
+    if cfg["law"] == "tkachenko" and q_v and loads and abs(np.mean(loads) / q_v - 1) > 0.05:
+        f = (np.mean(loads) / q_v) ** (1 / 3)
+        rep["warnings"].append(
+            f"Tkachenko's law is per unit load: fitted at {np.mean(loads) / 1e3:.4g} kN, used "
+            f"unchanged at the vehicle's {q_v / 1e3:.4g} kN, where Kalker's stiffness per unit "
+            f"load is {100 * (f - 1):+.0f} % of the curves' (Polach's law scales it)")
     out = Path(out)
     names = ", ".join(Path(c.source).name for c in curves)
     conds = "; ".join(
@@ -227,6 +245,9 @@ def _run_physical(cfg: dict, out, plot, max_steps) -> dict:
                  f"{res.derived['reduction_factor']:.3f}")
     else:
         body_keys = {"law": "tkachenko", **{k: res.coefficients[k] for k in idf.TKACHENKO_KEYS}}
+        # the contact keys of the old section stay (scale_to_kalker and later fits read them)
+        old = _section_values(cfg["vehicle_path"].read_text(), "creep")
+        body_keys.update({k: old[k] for k in ("rail_head_radius", "E", "nu") if k in old})
         mode = cs.get("mode", "free")
         stiff = {"polach": "creep stiffness held at a Polach fit's",
                  "kalker": f"creep stiffness {cs.get('reduction_factor', 1):.3g} x Kalker's"
@@ -238,11 +259,10 @@ def _run_physical(cfg: dict, out, plot, max_steps) -> dict:
     comment = [
         f"# FITTED by wheelrail fit on {today}: {_LAW_NAMES[cfg['law']]} to {conds};",
         f"# Levenberg-Marquardt in physical coordinates, loss {cfg['loss']}, RMS error "
-        f"{res.rms_percent:.2f} % of the peak ({'converged' if res.converged else 'NOT converged'});",
+        f"{res.rms_percent:.2f} % of the peak ({_state(res.converged, rep.get('message', ''))});",
         f"# {stiff}. Intervals and checks: {out.with_suffix('.report.json').name}",
     ]
-    lines = [comment[0]] + [f"# {w}" for w in []] + comment[1:]
-    body = "\n".join(lines) + "\n" + "".join(
+    body = "\n".join(comment) + "\n" + "".join(
         f"{k} = {json.dumps(v) if isinstance(v, str) else format(float(v), '.10g')}\n"
         for k, v in body_keys.items())
     text = replace_toml_section(cfg["vehicle_path"].read_text(), "creep", body)
@@ -254,7 +274,8 @@ def _run_physical(cfg: dict, out, plot, max_steps) -> dict:
         "method": "lm", "coordinates": "physical", "law": cfg["law"],
         "converged": res.converged, "message": rep.get("message", ""),
         "iterations": rep["iterations"], "wall_s": wall, "loss": rep["loss"],
-        "rms_residual": rep["rms_percent_of_peak"] / 100, "stages": [],
+        "rms_residual": math.sqrt(2 * rep["loss"] / max(rep["n_residuals"], 1)),
+        "rms_percent_of_peak": rep["rms_percent_of_peak"], "stages": [],
         "fitted": body_keys, "parameters": rep["parameters"], "derived": rep["derived"],
         "flags": rep["flags"], "warnings": rep["warnings"], "creep_stiffness": cs,
         "errors": rep["curves"], "held_out_rms_percent_of_peak": rep["held_out_rms_percent_of_peak"],
@@ -267,7 +288,7 @@ def _run_physical(cfg: dict, out, plot, max_steps) -> dict:
     report_path = out.with_suffix(".report.json")
     log_path = out.with_suffix(".log.csv")
     payload = json.dumps(json_safe(report), indent=2, ensure_ascii=False)
-    log_text = "iter,loss\n" + f"{rep['iterations']},{rep['loss']:.10g}\n"
+    log_text = "iter,loss\n" + "".join(f"{e['iter']},{e['loss']:.10g}\n" for e in rep["log"])
     image = None
     if plot:
         from ..plotting.figures import render
@@ -285,6 +306,31 @@ def _run_physical(cfg: dict, out, plot, max_steps) -> dict:
     report["outputs"] = {"vehicle": str(out), "report": str(report_path), "log": str(log_path),
                          "plot": str(plot) if plot else None}
     return report
+
+
+def _state(converged: bool, message: str) -> str:
+    if not converged:
+        return "NOT converged"
+    return "converged: the loss stalled" if "stalled" in message else "converged"
+
+
+def _vehicle_wheel_load(model):
+    """The vehicle's mean static wheel load [N] (None if it has none)."""
+    try:
+        return float(np.mean(np.asarray(model.wheelsets.wheel_load)))
+    except (AttributeError, TypeError):
+        return None
+
+
+def _section_values(text: str, section: str) -> dict:
+    import tomllib
+
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError:
+        return {}
+    sec = doc.get(section, {})
+    return sec if isinstance(sec, dict) else {}
 
 
 def _today() -> str:

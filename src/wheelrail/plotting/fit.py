@@ -69,9 +69,10 @@ def plot_fit(values: dict, curves=(), histories=(), dynamic=None, simulated=None
 def plot_curve_fit(law: str, values: dict, curves, contact, fit_creepage=None, rms=None):
     """Adhesion curves against a fit in physical coordinates
     (:mod:`wheelrail.analysis.creep_fit`): per curve (its load and speed) and direction, the
-    data and the fitted law on a linear and on a logarithmic creepage axis, the residuals in %
-    of the peak below; marker area ∝ weight, held-out points (``fit_creepage``) hollow; the
-    RMS error in the title."""
+    data and the fitted law on a linear and on a logarithmic creepage axis (|ε|, folded onto
+    positive creepage), the residuals in % of the peak below; marker area ∝ weight, held-out
+    points (``fit_creepage``) hollow; the panel's RMS error (fitted points) in its title and
+    the whole fit's (``rms``) in the figure's."""
     import matplotlib.pyplot as plt
 
     from ..analysis import creep_fit as cf
@@ -85,7 +86,9 @@ def plot_curve_fit(law: str, values: dict, curves, contact, fit_creepage=None, r
     for row, (i, c, d) in enumerate(panels):
         s, a, w = c.select(d)
         s = np.asarray(s, float)
-        smax = max(float(np.max(np.abs(s))), 1e-3)
+        a = np.asarray(a, float) * np.sign(s)  # odd law: fold onto positive creepage
+        s = np.abs(s)
+        smax = max(float(np.max(s)), 1e-3)
         grid = np.concatenate([np.geomspace(1e-5, smax, 300)])
         load = c.wheel_load if c.wheel_load else float("nan")
         speed = c.speed if c.speed else float("nan")
@@ -100,6 +103,9 @@ def plot_curve_fit(law: str, values: dict, curves, contact, fit_creepage=None, r
         if fit_creepage is not None:
             held = (np.abs(s) < fit_creepage[0]) | (np.abs(s) > fit_creepage[1])
         size = 4 + 12 * np.asarray(w, float) / max(float(np.max(w)), 1e-12)
+        used = ~held & (np.asarray(w, float) > 0)
+        panel_rms = (100 * float(np.sqrt(np.mean(((at - a) / peak)[used] ** 2)))
+                     if np.any(used) else float("nan"))
         cond = ", ".join(x for x in (f"{load / 1e3:.4g} kN" if np.isfinite(load) else "",
                                       f"{speed * 3.6:.4g} km/h" if np.isfinite(speed) else "") if x)
         for col, logx in enumerate((False, True)):
@@ -116,8 +122,7 @@ def plot_curve_fit(law: str, values: dict, curves, contact, fit_creepage=None, r
             ax_.set_ylabel("adhesion coefficient F/Q")
             ax_.grid(alpha=0.3)
             title = f"{Path(c.source).stem or 'curve'} ({d}{', ' + cond if cond else ''})"
-            ax_.set_title(title + (f", RMS {rms:.2f} % of peak" if rms is not None else ""),
-                          fontsize=8)
+            ax_.set_title(title + f", RMS {panel_rms:.2f} % of peak", fontsize=8)
             if col == 0:
                 ax_.legend(fontsize=7)
             rx = axes[2 * row + 1, col]
@@ -128,5 +133,11 @@ def plot_curve_fit(law: str, values: dict, curves, contact, fit_creepage=None, r
             rx.set_xlabel(f"creepage ε_{d}" + (" (log)" if logx else ""))
             rx.set_ylabel("fit − data [% peak]", fontsize=7)
             rx.grid(alpha=0.3)
+    if rms is not None:
+        fig.suptitle(f"{law} fit: RMS error {rms:.2f} % of the peak (all fitted points)",
+                     fontsize=10)
+    if rms is not None:
+        fig.suptitle(f"{law} fit: RMS error {rms:.2f} % of the peak (all fitted points)",
+                     fontsize=10)
     fig.tight_layout()
     return fig
