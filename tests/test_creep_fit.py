@@ -257,6 +257,8 @@ def test_cli_fit_default_is_physical_with_the_stiffness_held(tmp_path, capsys):
     ('fit_creepage = [0.1, 0.05]\n', "[fit] fit_creepage"),
     ('law = "polach"\ncreep_stiffness = "kalker"\n', "[fit] creep_stiffness"),
     ('law = "polach"\nfree = ["cx"]\n', "[fit] law"),
+    ('nonlinear_critical_speed = 1\n', "[fit] nonlinear_critical_speed"),
+    ('critical_speed = false\nnonlinear_critical_speed = true\n', "needs critical_speed"),
 ])
 def test_fit_config_physical_keys_refused(tmp_path, capsys, body, frag):
     from wheelrail.cli import main

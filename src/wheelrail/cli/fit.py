@@ -92,6 +92,10 @@ def _print_critical(cs: dict) -> None:
 
     print(f"linear critical speed of the vehicle: {fmt(cs['before'])} with its own creep "
           f"law, {fmt(cs['after'])} with the fitted one")
+    if cs.get("nonlinear"):
+        nl = cs["nonlinear"]
+        print(f"nonlinear critical speed (continuation): {fmt(nl['before'])} with its own creep "
+              f"law, {fmt(nl['after'])} with the fitted one")
 
 
 def register(sub) -> None:

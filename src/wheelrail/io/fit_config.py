@@ -70,7 +70,8 @@ class FitConfigError(InputError):
 #: keys of the ``[fit]`` section
 FIT_KEYS = ("coordinates", "creep_stiffness", "critical_speed", "fit_creepage", "free",
             "kalker_factor", "kalker_factor_std", "law", "learning_rate", "loss", "loss_scale",
-            "max_steps", "method", "rtol", "stages", "stall_rtol", "vehicle")
+            "max_steps", "method", "nonlinear_critical_speed", "rtol", "stages", "stall_rtol",
+            "vehicle")
 METHODS = ("lm", "adam", "lbfgs")
 COORDINATES = ("physical", "coefficients")
 SECTIONS = ("contact", "dynamic", "fit", "quasi_static", "start")
@@ -244,6 +245,11 @@ def _physical_settings(fit: dict, doc: dict, vpath, curves, histories, start_doc
     crit = fit.get("critical_speed", True)
     if not isinstance(crit, bool):
         raise error(f"[fit] critical_speed: must be true or false (got {shown(crit)})")
+    nonlin = fit.get("nonlinear_critical_speed", False)
+    if not isinstance(nonlin, bool):
+        raise error(f"[fit] nonlinear_critical_speed: must be true or false (got {shown(nonlin)})")
+    if nonlin and not crit:
+        raise error("[fit] nonlinear_critical_speed: needs critical_speed = true")
     vdoc = read_toml(Path(vpath), FitConfigError)
     vcreep = vdoc.get("creep", {}) if isinstance(vdoc.get("creep"), dict) else {}
     vgeo = vdoc.get("geometry", {}) if isinstance(vdoc.get("geometry"), dict) else {}
@@ -271,7 +277,8 @@ def _physical_settings(fit: dict, doc: dict, vpath, curves, histories, start_doc
     return {"law": law, "coordinates": coords, "coordinates_explicit": "coordinates" in fit,
             "creep_stiffness": mode, "kalker_factor": factor,
             "kalker_factor_std": factor_std, "loss": loss, "loss_scale": loss_scale,
-            "fit_creepage": rng, "critical_speed": crit, "contact": contact}
+            "fit_creepage": rng, "critical_speed": crit, "nonlinear_critical_speed": nonlin,
+            "contact": contact}
 
 
 def replace_toml_section(text: str, section: str, body: str) -> str:

@@ -382,5 +382,27 @@ def _critical_speeds(cfg: dict, fitted_text: str) -> dict:
                     "speed_km_h": c.speed * 3.6 if c.found else None,
                     "frequency_hz": c.frequency if c.found else None, "message": c.message}
     out["note"] = ("linear critical speed (eigenvalues about the centred run); the nonlinear "
-                   "one: wheelrail critical-speed VEHICLE --method continuation")
+                   "one: [fit] nonlinear_critical_speed = true, or wheelrail critical-speed "
+                   "VEHICLE --method continuation")
+    if cfg.get("nonlinear_critical_speed"):
+        out["nonlinear"] = {key: _nonlinear(model) for key, model in
+                            (("before", cfg["model"]), ("after", after_model))}
     return out
+
+
+def _nonlinear(model) -> dict:
+    """The nonlinear critical speed by continuation of the limit cycles from the Hopf point
+    (:func:`wheelrail.analysis.continuation.continue_limit_cycles`, the defaults of
+    ``wheelrail critical-speed``: 5-50 m/s, any mode); a failure gives its message."""
+    from .._util.errors import SolveError
+    from ..analysis.continuation import continue_limit_cycles
+
+    try:
+        br = continue_limit_cycles(model, v_top=50.0, v_bottom=5.0, mode="any")
+    except SolveError as err:
+        return {"speed_m_s": None, "message": f"not found ({err})"}
+    v = float(br.nonlinear_critical_speed)
+    ok = bool(np.isfinite(v))
+    return {"speed_m_s": v if ok else None, "speed_km_h": 3.6 * v if ok else None,
+            "hopf_speed_m_s": float(br.hopf_speed),
+            "message": br.message if ok else f"not found ({br.message})"}
