@@ -28,7 +28,10 @@ from dataclasses import dataclass
 from .errors import InputError
 from .units import UNITS
 
-__all__ = ["RANGES", "Range", "RangeWarning", "check_range", "implausible", "range_key",
+#: the sign rules of a value, as the readers (wheelrail.io.fields) and the command line use them
+POS, NONNEG, ANY = "> 0", ">= 0", "any"
+
+__all__ = ["POS", "NONNEG", "ANY", "RANGES", "Range", "RangeWarning", "check_range", "implausible", "range_key",
            "range_checks", "range_checks_enabled", "format_si"]
 
 

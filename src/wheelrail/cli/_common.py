@@ -9,8 +9,10 @@ import os
 from pathlib import Path
 
 from .._util.errors import InputError
-from .._util.ranges import check_range, range_key
-from ..io.fields import NONNEG, POS, quantity, state_dimension
+from .._util.ranges import NONNEG, POS, check_range, range_key
+
+# the readers (wheelrail.io.fields: quantity, state_dimension) are imported where they are
+# used: building the parser (--help) then imports neither JAX nor the file formats
 
 __all__ = [
     "InputError",
@@ -82,6 +84,8 @@ def quantity_arg(flag, rule=POS, dimension: str | None = None, key: str | None =
     def parse(text):
         raw = _bare(text)
         try:
+            from ..io.fields import quantity
+
             val = quantity(raw, flag, dim, rule, raw_in_message=False)
         except InputError as err:
             raise argparse.ArgumentTypeError(str(err).removeprefix(f"{flag}: ")) from None
@@ -175,6 +179,8 @@ def parse_init(items, model):
             raise InputError(f"--init: unknown state '{key}' (known: {', '.join(names)})")
         if key in init:
             raise InputError(f"--init {key}: given twice")
+        from ..io.fields import quantity, state_dimension
+
         init[key] = quantity(_bare(val.strip()), f"--init {key}", state_dimension(key),
                              plausible=range_key(key))
     return init

@@ -46,10 +46,25 @@ def _one_line_warning(message, category, filename, lineno, file=None, line=None)
     print(f"wheelrail: warning: {text}", file=sys.stderr if file is None else file)
 
 
+def make_solves_storable() -> None:
+    """In a fresh command-line process, ``EQX_ON_ERROR=nan`` (unless set): equinox's runtime
+    checks inside diffrax's solves (the sign of dt0 against t1 − t0, save times in order) then
+    return NaN instead of raising through a host callback, and JAX's persistent cache can
+    store the solve programs (docs/compilation_cache.md). wheelrail solves with
+    ``throw=False``, checks its inputs first and reports a non-finite solve as failed, so no
+    error passes silently. Read by equinox at import: a process that has imported it already
+    (a test calling :func:`main`) keeps its own setting."""
+    if "equinox" not in sys.modules:
+        import os
+
+        os.environ.setdefault("EQX_ON_ERROR", "nan")
+
+
 def main(argv=None) -> int:
     try:
         parser = build_parser()
         args = parser.parse_args(argv)
+        make_solves_storable()
         enable_compilation_cache()  # after parsing: --help and usage errors leave no cache
         with warnings.catch_warnings():
             warnings.simplefilter("always", RangeWarning)  # every occurrence, every run

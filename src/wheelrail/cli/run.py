@@ -19,7 +19,7 @@ from ._common import (
     positive,
     quantity_arg,
 )
-from ..io.fields import ANY
+from .._util.ranges import ANY
 
 __all__ = ["cmd_paper", "cmd_simulate", "cmd_stability", "register"]
 

@@ -36,7 +36,7 @@ __all__ = ["POS", "NONNEG", "ANY", "one_line", "shown", "check_rule", "quantity"
            "KEY_RE", "CsvTable", "read_csv_table", "metadata_lines", "write_csv_table"]
 
 #: value rules: > 0, >= 0, anything finite; a tuple ``(lo, hi)`` means the open interval
-POS, NONNEG, ANY = "> 0", ">= 0", "any"
+from .._util.ranges import ANY, NONNEG, POS  # noqa: E402  (the sign rules, defined once)
 
 
 def one_line(text) -> str:

@@ -1,0 +1,77 @@
+"""Start-up of the command line (issue 15): ``import wheelrail`` loads its public names on
+first use, so ``wheelrail --help`` imports no JAX; x64 is on however JAX gets imported; a
+fresh command-line process makes diffrax's solve programs storable in the persistent cache
+(``EQX_ON_ERROR=nan``), so a second run of a sweep loads its batch instead of compiling it.
+
+Each check runs in a new interpreter (the test process has JAX imported already)."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+import pytest
+
+
+def _python(code: str, **env) -> str:
+    base = {k: v for k, v in os.environ.items() if k not in ("EQX_ON_ERROR", "JAX_ENABLE_X64")}
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=300, env={**base, **env})
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    return proc.stdout.strip()
+
+
+@pytest.mark.parametrize("argv", [["--help"], ["sweep", "--help"], ["fit", "--help"],
+                                  ["simulate", "--help"]])
+def test_help_imports_no_jax(argv):
+    out = _python(
+        "import sys\nfrom wheelrail.cli import main\n"
+        f"try:\n    main({argv!r})\nexcept SystemExit as e:\n    assert e.code == 0\n"
+        "print('JAX', 'jax' in sys.modules, 'equinox' in sys.modules)")
+    assert out.splitlines()[-1] == "JAX False False", out
+
+
+def test_x64_whichever_is_imported_first():
+    assert _python("import wheelrail, jax.numpy as jnp\nprint(jnp.zeros(1).dtype)") == "float64"
+    assert _python("import jax, jax.numpy as jnp, wheelrail\nprint(jnp.zeros(1).dtype)") == "float64"
+    out = _python("import sys, wheelrail\nprint('jax' in sys.modules)\n"
+                  "from wheelrail import solve, TkachenkoLaw\nprint(callable(solve), "
+                  "TkachenkoLaw.__module__)")
+    assert out.splitlines() == ["False", "True wheelrail.contact.creep"]
+
+
+def test_command_line_makes_solves_storable_unless_told_otherwise():
+    code = ("import equinox._errors as e\nfrom wheelrail.cli import make_solves_storable\n"
+            "make_solves_storable()\nprint(e.EQX_ON_ERROR)")
+    # equinox imported before: the setting of the process stays
+    assert _python(code) == "raise"
+    fresh = ("from wheelrail.cli import make_solves_storable\nmake_solves_storable()\n"
+             "import equinox._errors as e\nprint(e.EQX_ON_ERROR)")
+    assert _python(fresh) == "nan"
+    assert _python(fresh, EQX_ON_ERROR="raise") == "raise"
+
+
+def test_second_sweep_loads_its_solve_from_the_cache(tmp_path):
+    """Two runs of a small sweep in new processes: the first stores its batch program
+    (``jit_batch``, a diffrax solve), the second adds nothing and writes the same table."""
+    cfg = tmp_path / "s.toml"
+    cfg.write_text('[sweep]\nvehicle = "wheelset_elastic"\nt_end = "2 s"\nsettle = "1 s"\n'
+                   'histories = false\nmetrics = ["max_abs_y1"]\n\n[sweep.grid]\n'
+                   'speed = { from = "10 m/s", to = "20 m/s", n = 2 }\n')
+    env = {k: v for k, v in os.environ.items()
+           if not k.startswith("JAX_COMPILATION_CACHE") and k not in ("WHEELRAIL_CACHE_DIR",
+                                                                      "EQX_ON_ERROR")}
+    cache = tmp_path / "cache"
+
+    def run(out):
+        proc = subprocess.run([sys.executable, "-m", "wheelrail", "sweep", str(cfg), "--out",
+                               str(tmp_path / out)], capture_output=True, text=True,
+                              timeout=600, env={**env, "WHEELRAIL_CACHE_DIR": str(cache)})
+        assert proc.returncode == 0, proc.stderr[-2000:]
+        return sorted(p.name for p in cache.rglob("*") if p.is_file())
+
+    first = run("a")
+    assert any(name.startswith("jit_batch") for name in first), first
+    assert run("b") == first
+    assert (tmp_path / "a" / "sweep.csv").read_bytes() == (tmp_path / "b" / "sweep.csv").read_bytes()
