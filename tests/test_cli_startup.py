@@ -75,3 +75,20 @@ def test_second_sweep_loads_its_solve_from_the_cache(tmp_path):
     assert any(name.startswith("jit_batch") for name in first), first
     assert run("b") == first
     assert (tmp_path / "a" / "sweep.csv").read_bytes() == (tmp_path / "b" / "sweep.csv").read_bytes()
+
+
+def test_console_run_with_a_quantity_option_is_storable_and_python_calls_are_not(tmp_path):
+    """The console script (``main()`` with no argv) sets the mode before the arguments are
+    parsed (``--speed`` is read by the file parser, which imports equinox); ``main(argv)``
+    from Python leaves the process's mode alone."""
+    out = tmp_path / "run.csv"
+    code = ("import sys\nfrom wheelrail.cli import main\n"
+            f"sys.argv = ['wheelrail', 'simulate', 'wheelset_free', '--speed', '20', '--t-end', "
+            f"'0.2', '--out', {str(out)!r}]\nrc = main()\n"
+            "import equinox._errors as e\nprint(rc, e.EQX_ON_ERROR)")
+    assert _python(code, WHEELRAIL_CACHE_DIR="off").splitlines()[-1] == "0 nan"
+    assert out.exists()
+    code = ("from wheelrail.cli import main\n"
+            f"rc = main(['simulate', 'wheelset_free', '--speed', '20', '--t-end', '0.2', "
+            f"'--out', {str(out)!r}])\nimport equinox._errors as e\nprint(rc, e.EQX_ON_ERROR)")
+    assert _python(code, WHEELRAIL_CACHE_DIR="off").splitlines()[-1] == "0 raise"

@@ -182,14 +182,15 @@ def _run_batch(fn, speeds, st, conicities=None):
     a_prev, a_last, res, steps, trace, freq, ratio = jax.block_until_ready(
         fn(jnp.asarray(speeds, dtype=float), *extra))
     res = np.asarray(res)
-    bad = np.nonzero(res != 0)[0]
+    finite = np.isfinite(np.asarray(a_last)) & np.isfinite(np.asarray(a_prev))
+    bad = np.nonzero((res != 0) | ~finite)[0]
     if bad.size:
         from ..dynamics.simulation import result_message
 
         i = int(bad[0])
         at = "" if conicities is None else f", conicity {float(conicities[i]):g}"
-        raise SolveError(f"the run at {float(speeds[i]):g} m/s{at} failed: "
-                           f"{result_message(int(res[i]))}")
+        why = result_message(int(res[i])) if res[i] != 0 else "non-finite amplitude"
+        raise SolveError(f"the run at {float(speeds[i]):g} m/s{at} failed: {why}")
     return (np.asarray(a_prev), np.asarray(a_last), np.asarray(steps), np.asarray(trace),
             np.asarray(freq, dtype=float), np.asarray(ratio, dtype=float))
 

@@ -53,7 +53,8 @@ def make_solves_storable() -> None:
     store the solve programs (docs/compilation_cache.md). wheelrail solves with
     ``throw=False``, checks its inputs first and reports a non-finite solve as failed, so no
     error passes silently. Read by equinox at import: a process that has imported it already
-    (a test calling :func:`main`) keeps its own setting."""
+    keeps its own setting, and :func:`main` called from Python with ``argv`` (a test, a
+    script) does not call this at all."""
     if "equinox" not in sys.modules:
         import os
 
@@ -62,9 +63,10 @@ def make_solves_storable() -> None:
 
 def main(argv=None) -> int:
     try:
+        if argv is None:  # the console script or python -m wheelrail: a process of its own
+            make_solves_storable()  # before parsing: argument types may import equinox
         parser = build_parser()
         args = parser.parse_args(argv)
-        make_solves_storable()
         enable_compilation_cache()  # after parsing: --help and usage errors leave no cache
         with warnings.catch_warnings():
             warnings.simplefilter("always", RangeWarning)  # every occurrence, every run

@@ -121,7 +121,9 @@ class Solution(eqx.Module):
 
     @property
     def success(self) -> bool:
-        return bool(jnp.all(self.result == 0))
+        """diffrax's result code is 0 and every saved state is finite (a NaN from an input
+        check in ``EQX_ON_ERROR=nan`` mode, or an overflow, is a failure too)."""
+        return bool(jnp.all(self.result == 0) and jnp.all(jnp.isfinite(self.state)))
 
     @property
     def message(self) -> str:
@@ -129,6 +131,8 @@ class Solution(eqx.Module):
         codes = jnp.atleast_1d(self.result)
         bad = [int(c) for c in codes if int(c) != 0]
         if not bad:
+            if not bool(jnp.all(jnp.isfinite(self.state))):
+                return "non-finite state (NaN or inf) in the saved results"
             return "success"
         return "; ".join(sorted({result_message(c) for c in bad}))
 

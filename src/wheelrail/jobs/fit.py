@@ -132,7 +132,7 @@ def run_fit_config(cfg, out, method=None, plot=None, progress=True, max_steps=No
     body = json.dumps(json_safe(report), indent=2, ensure_ascii=False)
     log_text = _log_csv(res.log, space.free)
     image = None
-    if plot:  # matplotlib only when asked for (``import wheelrail`` imports this module)
+    if plot:  # matplotlib only when asked for
         from ..plotting.figures import render
         from ..plotting.fit import plot_fit
 
