@@ -309,9 +309,9 @@ def _naturals(law, z):
 _natural_jac = jax.jit(jax.jacfwd(_naturals, argnums=1), static_argnums=0)
 
 
-def _tk_direction_coeffs(s0, mu_p, eps_p, g, u):
-    """Per-unit-Ψ0 coefficients ``(A, B, C, e)`` of one direction from its physical
-    coordinates (module docstring)."""
+def _peak_coeffs(s0, mu_p, eps_p, g, u):
+    """``(A, B, C, e)`` of one direction from its physical coordinates, before the floor
+    (module docstring: the peak conditions are linear in A and B)."""
     epg = eps_p ** g
     e = epg * (1.0 - u) / u
     Qp = e + epg
@@ -319,7 +319,13 @@ def _tk_direction_coeffs(s0, mu_p, eps_p, g, u):
     Pp = eps_p / (mu_p * Qp)
     D = Pp * (1.0 / eps_p - g * epg / (eps_p * Qp))
     A = (C + D * eps_p - Pp) / eps_p ** 2
-    B = D - 2.0 * A * eps_p
+    return A, D - 2.0 * A * eps_p, C, e
+
+
+def _tk_direction_coeffs(s0, mu_p, eps_p, g, u):
+    """Per-unit-Ψ0 coefficients ``(A, B, C, e)`` of one direction from its physical
+    coordinates, A and B floored smoothly (module docstring)."""
+    A, B, C, e = _peak_coeffs(s0, mu_p, eps_p, g, u)
     fa = _FLOOR * C / eps_p ** 2
     fb = _FLOOR * C / eps_p
     A = 0.5 * (A + jnp.sqrt(A * A + fa * fa))  # smooth floor: no pole for A, B < 0
@@ -329,15 +335,8 @@ def _tk_direction_coeffs(s0, mu_p, eps_p, g, u):
 
 def unfloored_ab(values: dict, d: str):
     """``(A, B)`` of one direction before the floor (negative: the floor acts), floats."""
-    s0, mu_p, eps_p, g, u = (float(values[f"{n}_{d}"]) for n in _TK_DIR)
-    epg = eps_p ** g
-    e = epg * (1.0 - u) / u
-    Qp = e + epg
-    C = 1.0 / (s0 * e)
-    Pp = eps_p / (mu_p * Qp)
-    D = Pp * (1.0 / eps_p - g * epg / (eps_p * Qp))
-    A = (C + D * eps_p - Pp) / eps_p ** 2
-    return A, D - 2.0 * A * eps_p
+    A, B, _, _ = _peak_coeffs(*(float(values[f"{n}_{d}"]) for n in _TK_DIR))
+    return A, B
 
 
 def tkachenko_from_physical(p: dict) -> dict:

@@ -127,8 +127,6 @@ def run_fit_config(cfg, out, method=None, plot=None, progress=True, max_steps=No
     if cfg.get("critical_speed", True):
         report["critical_speed"] = crit = _critical_speeds(cfg, text)
         report["warnings"].extend(_critical_speed_warning(crit))
-    report_path = out.with_suffix(".report.json")
-    log_path = out.with_suffix(".log.csv")
     body = json.dumps(json_safe(report), indent=2, ensure_ascii=False)
     log_text = _log_csv(res.log, space.free)
     image = None
@@ -139,15 +137,7 @@ def run_fit_config(cfg, out, method=None, plot=None, progress=True, max_steps=No
         fig = plot_fit(res.values, cfg["curves"], cfg["histories"], dyn,
                        None if simulated is None else simulated[0])
         image = render(fig, format=Path(plot).suffix[1:] or "png", dpi=120)
-    writes = [(out, lambda fh: fh.write(text), "w"),
-              (report_path, lambda fh: fh.write(body + "\n"), "w"),
-              (log_path, lambda fh: fh.write(log_text), "w")]
-    if image is not None:
-        writes.append((plot, lambda fh: fh.write(image), "wb"))
-    atomic_write_all(writes)
-    report["outputs"] = {"vehicle": str(out), "report": str(report_path), "log": str(log_path),
-                         "plot": str(plot) if plot else None}
-    return report
+    return _write_outputs(report, out, text, body, log_text, plot, image)
 
 
 def _errors(cfg: dict, values: dict, simulated=None) -> dict:
@@ -285,8 +275,6 @@ def _run_physical(cfg: dict, out, plot, max_steps) -> dict:
         "data": {"curves": [str(c.source) for c in curves], "histories": []},
         "provenance": {"date": today, "files": names},
     }
-    report_path = out.with_suffix(".report.json")
-    log_path = out.with_suffix(".log.csv")
     payload = json.dumps(json_safe(report), indent=2, ensure_ascii=False)
     log_text = "iter,loss\n" + "".join(f"{e['iter']},{e['loss']:.10g}\n" for e in rep["log"])
     image = None
@@ -297,8 +285,15 @@ def _run_physical(cfg: dict, out, plot, max_steps) -> dict:
         fig = plot_curve_fit(cfg["law"], res.values, curves, cfg["contact"],
                              cfg["fit_creepage"], res.rms_percent)
         image = render(fig, format=Path(plot).suffix[1:] or "png", dpi=120)
+    return _write_outputs(report, out, text, payload, log_text, plot, image)
+
+
+def _write_outputs(report, out, text, body, log_text, plot, image) -> dict:
+    """The fitted vehicle, ``<out>.report.json``, ``<out>.log.csv`` and the figure, all or
+    nothing; ``report["outputs"]`` names them."""
+    report_path, log_path = out.with_suffix(".report.json"), out.with_suffix(".log.csv")
     writes = [(out, lambda fh: fh.write(text), "w"),
-              (report_path, lambda fh: fh.write(payload + "\n"), "w"),
+              (report_path, lambda fh: fh.write(body + "\n"), "w"),
               (log_path, lambda fh: fh.write(log_text), "w")]
     if image is not None:
         writes.append((plot, lambda fh: fh.write(image), "wb"))
