@@ -120,6 +120,9 @@ def run_fit_config(cfg, out, method=None, plot=None, progress=True, max_steps=No
         f"# (psi0 = peak adhesion). Intervals and checks: {out.with_suffix('.report.json').name}",
         'law = "tkachenko"',
     ] + [f"{k} = {values[k]:.10g}" for k in idf.TKACHENKO_KEYS]
+    old = _section_values(cfg["vehicle_path"].read_text(), "creep")  # contact keys stay
+    body_lines += [f"{k} = {_toml_value(old[k])}" for k in ("rail_head_radius", "E", "nu")
+                   if k in old]
     text = replace_toml_section(cfg["vehicle_path"].read_text(), "creep", "\n".join(body_lines))
     if dyn is not None and "f0" in space.free:
         text = update_toml_values(text, "flange", {"f0": values["f0"]})
@@ -252,9 +255,8 @@ def _run_physical(cfg: dict, out, plot, max_steps) -> dict:
         f"{res.rms_percent:.2f} % of the peak ({_state(res.converged, rep.get('message', ''))});",
         f"# {stiff}. Intervals and checks: {out.with_suffix('.report.json').name}",
     ]
-    body = "\n".join(comment) + "\n" + "".join(
-        f"{k} = {json.dumps(v) if isinstance(v, str) else format(float(v), '.10g')}\n"
-        for k, v in body_keys.items())
+    body = "\n".join(comment) + "\n" + "".join(f"{k} = {_toml_value(v)}\n"
+                                               for k, v in body_keys.items())
     text = replace_toml_section(cfg["vehicle_path"].read_text(), "creep", body)
     crit = None
     if cfg.get("critical_speed", True):
@@ -301,6 +303,11 @@ def _write_outputs(report, out, text, body, log_text, plot, image) -> dict:
     report["outputs"] = {"vehicle": str(out), "report": str(report_path), "log": str(log_path),
                          "plot": str(plot) if plot else None}
     return report
+
+
+def _toml_value(v) -> str:
+    """A TOML value: a string quoted, a number with 10 significant digits."""
+    return json.dumps(v) if isinstance(v, str) else format(float(v), ".10g")
 
 
 def _state(converged: bool, message: str) -> str:
