@@ -478,6 +478,15 @@ def _jac_tk(z, args):
 
 
 _JAC = {"polach": _jac_polach, "tkachenko": _jac_tk}
+_residuals_jit = jax.jit(_residuals, static_argnums=2)  # the loss of each LM call (no Jacobian)
+
+
+def _rms_percent(f, pts: CurvePoints) -> float:
+    """RMS error of the adhesions ``f`` at the fitted points (weight > 0, not held out), in %
+    of each curve's peak."""
+    used = ~pts.held_out & (np.asarray(pts.weight) > 0)
+    err = (np.asarray(f) - np.asarray(pts.adhesion)) / np.asarray(pts.scale)
+    return 100 * float(np.sqrt(np.mean(err[used] ** 2)))
 
 #: iterations per Levenberg–Marquardt call; the fit has stalled (converged in a flat valley)
 #: when the loss falls by less than STALL_RTOL (relative) over one call: 1e-4 of the loss is
@@ -494,8 +503,7 @@ def _minimise(law, z0, args, max_steps, rtol, atol):
     log = []
     while n < max_steps:  # whole chunks: one compiled program whatever max_steps is
         z_new, ok, k = _solve_jit(law, z, args, CHUNK, float(rtol), float(atol))
-        r, _ = _JAC[law](z_new, args)
-        loss = 0.5 * float(jnp.sum(r * r))
+        loss = 0.5 * float(jnp.sum(_residuals_jit(z_new, args, law) ** 2))
         n += int(k)
         log.append((n, loss))
         if not np.isfinite(loss):
@@ -714,6 +722,7 @@ def fit_creep_law(curves, loads, speeds, contact: CurveContact, law: str = "tkac
     z, ok, nsteps, message, log = _minimise(law, z0, args, int(max_steps), rtol, atol)
     z = jnp.where(free, z, z_fixed)
     if law == "tkachenko" and missing:
+        # the axis ratio, hence c22/c11, does not depend on the load: any load will do
         _, _, c11, c22, _ = contact.ellipse(float(np.nanmean(loads)) if known else 1e5)
         d = missing[0]
         src, dst = (5, 0) if d == "x" else (0, 5)
@@ -725,11 +734,10 @@ def fit_creep_law(curves, loads, speeds, contact: CurveContact, law: str = "tkac
                      delta)
         z_alt, ok_alt, _, _, _ = _minimise(law, z, args_free, int(max_steps), rtol, atol)
         p_alt = _tk_phys(z_alt)
-        f_alt = np.asarray(_law_adhesion_jit("tkachenko", p_alt, pts))
-        e_alt = ((f_alt - np.asarray(pts.adhesion)) / np.asarray(pts.scale))[~pts.held_out]
+        f_alt = _law_adhesion_jit("tkachenko", p_alt, pts)
         prior_info["free_slope_alternative"] = {
             "slope_x": float(p_alt["slope_x"]), "slope_y": float(p_alt["slope_y"]),
-            "rms_percent_of_peak": 100 * float(np.sqrt(np.mean(e_alt ** 2))),
+            "rms_percent_of_peak": _rms_percent(f_alt, pts),
             "converged": bool(ok_alt)}
     out = _report(law, names, z, bool(ok), int(nsteps), args, pts, curves, contact, warnings,
                   prior_info, loss)
@@ -750,15 +758,14 @@ def _report(law, names, z, ok, nsteps, args, pts, curves, contact, warnings, pri
     u, s, vt = np.linalg.svd(jf, full_matrices=False)
     # with a coefficient held at its floor, a direction 1e-6 below the largest is null (along
     # it the law does not change): intervals are those with it fixed, and a flag says so
-    values0 = {k: float(v) for k, v in phys(z).items()}
-    floored = law == "tkachenko" and any(raw <= 0.0 for d in "xy" for raw in unfloored_ab(values0, d))
+    values = {k: float(v) for k, v in phys(z).items()}
+    floored = law == "tkachenko" and any(raw <= 0.0 for d in "xy" for raw in unfloored_ab(values, d))
     keep = s > (1e-6 if floored else 1e-10) * s[0]
     inv = np.where(keep, 1.0 / np.where(keep, s, 1.0) ** 2, 0.0)
     cov_f = (vt.T * inv) @ vt * sigma2
     cov = np.zeros((z.size, z.size))
     idx = np.flatnonzero(free_np)
     cov[np.ix_(idx, idx)] = cov_f
-    values = {k: float(v) for k, v in phys(z).items()}
     intervals, std, flags = {}, {}, []
     gn = np.asarray(_natural_jac(law, z))
     # free parameters that move along a dropped (null) direction are not determined: their
@@ -845,7 +852,7 @@ def _report(law, names, z, ok, nsteps, args, pts, curves, contact, warnings, pri
     f = np.asarray(_law_adhesion_jit(law, {k: jnp.asarray(v) for k, v in values.items()}, pts))
     err = (f - np.asarray(pts.adhesion)) / np.asarray(pts.scale)
     used = ~pts.held_out & (np.asarray(pts.weight) > 0)  # the points fitted
-    rms = 100 * float(np.sqrt(np.mean(err[used] ** 2)))
+    rms = _rms_percent(f, pts)
     per_curve = {}
     for i, c in enumerate(curves):
         for ax in ("x", "y"):
