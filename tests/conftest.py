@@ -1,4 +1,5 @@
-"""Test-session settings: x64 (wheelrail turns it on at import) and JAX's persistent
+"""Test-session settings: x64 and XLA's CPU code-generation flag (wheelrail sets both when it
+is imported before JAX; worth 22 % of the suite's time, docs/compilation_cache.md), and JAX's persistent
 compilation cache, so that the many tests that compile the same vehicle functions (fresh
 closures, identical programs) compile each once per session. The cache lives in
 ``$WHEELRAIL_TEST_JAX_CACHE`` (default ``.pytest_cache/jax`` in the repository, ignored by
@@ -8,6 +9,7 @@ cache off."""
 import os
 from pathlib import Path
 
+import wheelrail  # noqa: F401  (before JAX: x64 and the CPU code-generation flag, wheelrail/__init__.py)
 import jax
 
 _default = Path(__file__).resolve().parent.parent / ".pytest_cache" / "jax"

@@ -41,10 +41,14 @@ def k_hand(eps):
     return eps / (_C["a"] * eps**2 + _C["b"] * ae + _C["c"]) * _C["d"] / (_C["e"] + ae ** _C["g"])
 
 
+# compiled once for all the states below (run eagerly, every primitive compiles alone)
+_wheelset_contact = jax.jit(wheelset_contact)
+
+
 def contact(y, psi=0.0, vy=0.0, vpsi=0.0, omega=V / R0, q=Q, speed=V, geom=GEOM):
     a1 = lambda v: jnp.atleast_1d(f64(v))  # noqa: E731  per-wheelset inputs, shape (1,)
-    return wheelset_contact(geom, LAW, FLANGE, a1(q), speed, a1(y), a1(psi), a1(vy), a1(vpsi),
-                            a1(omega))
+    return _wheelset_contact(geom, LAW, FLANGE, a1(q), speed, a1(y), a1(psi), a1(vy), a1(vpsi),
+                             a1(omega))
 
 
 def per_wheel(c, name):
@@ -233,7 +237,7 @@ def test_gradient_wrt_parameters_finite_at_onset():
                               jnp.zeros(1), jnp.zeros(1), jnp.zeros(1), jnp.full(1, V / R0))
         return jnp.sum(cc.Fy ** 2 + cc.Mz ** 2 + cc.Ty)
 
-    grads = jax.grad(scalar, argnums=(0, 1, 2))(GEOM, LAW, FLANGE)
+    grads = jax.jit(jax.grad(scalar, argnums=(0, 1, 2)))(GEOM, LAW, FLANGE)  # one program
     for leaf in jax.tree_util.tree_leaves(grads):
         assert np.all(np.isfinite(np.asarray(leaf)))
 

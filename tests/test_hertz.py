@@ -53,10 +53,19 @@ TG_N = [0.493, 0.530, 0.567, 0.604, 0.641, 0.678, 0.717, 0.759, 0.802, 0.846, 0.
 TG_EXACT_M = {30, 40, 45, 50, 60, 75, 80, 85, 90}
 TG_EXACT_N = {30, 40, 45, 50, 55, 60, 80, 85, 90}
 
+# Compiled once for all the scalar calls of the tests below (run eagerly, every primitive of
+# the AGM/Newton code would compile alone, ~30 ms each): one program per function and input
+# structure, shared by all the parametrisations.
+_hertz_mn = jax.jit(hertz_mn)
+_hertz_mn_jac = jax.jit(jax.jacfwd(lambda t: jnp.stack(hertz_mn(t))))
+_hertz_ellipse = jax.jit(hertz_ellipse)
+_kalker_coefficients = jax.jit(kalker_coefficients)
+_kalker_stiffness = jax.jit(kalker_stiffness)
+
 
 @pytest.mark.parametrize("theta, m_tab, n_tab", list(zip(TG_THETA, TG_M, TG_N)))
 def test_mn_timoshenko_goodier_table(theta, m_tab, n_tab):
-    m, n = (float(v) for v in hertz_mn(theta))
+    m, n = (float(v) for v in _hertz_mn(float(theta)))
     # whole table: three significant digits up to the classical table's own errors (≤ 0.3 %)
     assert m == pytest.approx(m_tab, rel=3e-3)
     assert n == pytest.approx(n_tab, rel=3e-3)
@@ -85,7 +94,7 @@ def scipy_mn(theta_deg):
 @pytest.mark.parametrize("theta", [5.0, 10.0, 20.0, 33.3, 47.0, 61.0, 77.7, 89.0, 89.999])
 def test_mn_matches_scipy_reference(theta):
     m_ref, n_ref = scipy_mn(theta)
-    m, n = hertz_mn(theta)
+    m, n = _hertz_mn(theta)
     assert float(m) == pytest.approx(m_ref, rel=1e-9)
     assert float(n) == pytest.approx(n_ref, rel=1e-9)
 
@@ -125,7 +134,7 @@ def test_relative_curvatures_wheel_rail():
 
 def test_worked_wheel_rail_ellipse():
     A, B = relative_curvatures(0.46, jnp.inf, 0.3)
-    a, b, p0 = (float(v) for v in hertz_ellipse(100e3, A, B, E=E_STEEL, nu=NU_STEEL))
+    a, b, p0 = (float(v) for v in _hertz_ellipse(100e3, A, B, E=E_STEEL, nu=NU_STEEL))
     a_ref, b_ref, p_ref = scipy_ellipse(100e3, float(A), float(B), E_STEEL, NU_STEEL)
     assert a == pytest.approx(a_ref, rel=1e-9)
     assert b == pytest.approx(b_ref, rel=1e-9)
@@ -143,7 +152,7 @@ def test_ellipse_satisfies_hertz_relations(A, B):
     A' = p0 β (K − E)/(E* α² e²), B' = p0 β ((α/β)² E − K)/(E* α² e²)  (Johnson 1985),
     with E* = E/(2(1 − ν²)); and N = 2π p0 a b/3."""
     N = 80e3
-    a, b, p0 = (float(v) for v in hertz_ellipse(N, A, B, E=E_STEEL, nu=NU_STEEL))
+    a, b, p0 = (float(v) for v in _hertz_ellipse(N, A, B, E=E_STEEL, nu=NU_STEEL))
     e_star = E_STEEL / (2 * (1 - NU_STEEL**2))
     alpha, beta = max(a, b), min(a, b)
     e2 = 1 - (beta / alpha) ** 2
@@ -157,8 +166,8 @@ def test_ellipse_satisfies_hertz_relations(A, B):
 
 
 def test_swapping_curvatures_swaps_axes():
-    a1, b1, p1 = hertz_ellipse(50e3, 0.8, 2.5)
-    a2, b2, p2 = hertz_ellipse(50e3, 2.5, 0.8)
+    a1, b1, p1 = _hertz_ellipse(50e3, 0.8, 2.5)
+    a2, b2, p2 = _hertz_ellipse(50e3, 2.5, 0.8)
     assert float(a1) == pytest.approx(float(b2), rel=1e-12)
     assert float(b1) == pytest.approx(float(a2), rel=1e-12)
     assert float(p1) == pytest.approx(float(p2), rel=1e-12)
@@ -171,8 +180,9 @@ def test_ellipse_gradients_match_finite_differences_of_reference():
         return np.array(scipy_ellipse(x[2], x[0], x[1], E_STEEL, NU_STEEL))
 
     x0 = np.array([A, B, N])
-    jac = jax.jacfwd(lambda x: jnp.stack(hertz_ellipse(x[2], x[0], x[1], E=E_STEEL,
-                                                       nu=NU_STEEL)))(jnp.asarray(x0))
+    # jitted: one compiled program instead of op-by-op tracing
+    jac = jax.jit(jax.jacfwd(lambda x: jnp.stack(hertz_ellipse(x[2], x[0], x[1], E=E_STEEL,
+                                                               nu=NU_STEEL))))(jnp.asarray(x0))
     for j in range(3):
         h = 1e-5 * x0[j]
         dx = np.zeros(3)
@@ -188,13 +198,13 @@ def test_ellipse_gradients_match_finite_differences_of_reference():
 def test_circular_contact():
     A = 1.3
     N = 60e3
-    a, b, p0 = (float(v) for v in hertz_ellipse(N, A, A, E=E_STEEL, nu=NU_STEEL))
+    a, b, p0 = (float(v) for v in _hertz_ellipse(N, A, A, E=E_STEEL, nu=NU_STEEL))
     assert a == pytest.approx(b, rel=1e-14)
     R = 1 / (2 * A)  # h = r²/(2R)
     e_star = E_STEEL / (2 * (1 - NU_STEEL**2))
     assert a == pytest.approx((3 * N * R / (4 * e_star)) ** (1 / 3), rel=1e-12)
     assert p0 == pytest.approx(3 * N / (2 * math.pi * a * a), rel=1e-12)
-    m, n = hertz_mn(90.0)
+    m, n = _hertz_mn(90.0)
     assert float(m) == pytest.approx(1.0, rel=1e-14) and float(n) == pytest.approx(1.0, rel=1e-14)
 
 
@@ -211,7 +221,7 @@ def _all_grads(A, B, N):
 @pytest.mark.parametrize("A, B", [(1.0, 1.0), (2.5, 2.5), (1.0, 1.0 + 1e-13), (1.0, 1e6),
                                   (1e6, 1.0), (1.0, 1e-6), (1e-9, 1e9), (1e9, 1e-9)])
 def test_no_nan_values_and_gradients(A, B):
-    vals = np.array([float(v) for v in hertz_ellipse(1e5, A, B)])
+    vals = np.array([float(v) for v in _hertz_ellipse(1e5, A, B)])
     assert np.all(np.isfinite(vals)) and np.all(vals > 0)
     assert np.all(np.isfinite(_all_grads(A, B, 1e5)))
 
@@ -235,7 +245,7 @@ def test_gradient_continuous_at_unit_log_axis_ratio():
     g = math.exp(-1.0)
     e2 = 1 - g * g
     ratio = (ellipe(e2) / g**2 - ellipk(e2)) / (ellipk(e2) - ellipe(e2))
-    a, b, _ = hertz_ellipse(1e5, 1.0, ratio)
+    a, b, _ = _hertz_ellipse(1e5, 1.0, ratio)
     assert float(a) / float(b) == pytest.approx(math.e, rel=1e-12)
     for sign in (1.0, -1.0):  # a/b = e and a/b = 1/e
         B = ratio**sign
@@ -246,15 +256,15 @@ def test_gradient_continuous_at_unit_log_axis_ratio():
 
 def test_zero_and_negative_load():
     for N in (0.0, -10.0):
-        vals = [float(v) for v in hertz_ellipse(N, 1.0, 2.0)]
+        vals = [float(v) for v in _hertz_ellipse(N, 1.0, 2.0)]
         assert vals == [0.0, 0.0, 0.0]
         assert np.all(np.isfinite(_all_grads(1.0, 2.0, N)))
 
 
 @pytest.mark.parametrize("theta", [90.0, 45.0, 1.0, 0.01])
 def test_mn_no_nan(theta):
-    m, n = hertz_mn(theta)
-    dm, dn = jax.jacfwd(lambda t: jnp.stack(hertz_mn(t)))(theta)
+    m, n = _hertz_mn(theta)
+    dm, dn = _hertz_mn_jac(theta)
     assert all(np.isfinite(float(v)) for v in (m, n, dm, dn))
     assert float(m) >= 1.0 >= float(n) > 0.0
 
@@ -264,7 +274,7 @@ def test_vectorised_ellipse():
     B = jnp.array([1.0, 1.667, 0.5])
     a, b, p0 = jax.jit(hertz_ellipse)(jnp.full(3, 1e5), A, B)
     for i in range(3):
-        ai, bi, pi = hertz_ellipse(1e5, float(A[i]), float(B[i]))
+        ai, bi, pi = _hertz_ellipse(1e5, float(A[i]), float(B[i]))  # the scalar program
         assert float(a[i]) == pytest.approx(float(ai), rel=1e-13)
         assert float(b[i]) == pytest.approx(float(bi), rel=1e-13)
         assert float(p0[i]) == pytest.approx(float(pi), rel=1e-13)
@@ -310,7 +320,7 @@ KALKER = [KALKER_C11, KALKER_C22, KALKER_C23]
 @pytest.mark.parametrize("inu", [0, 1, 2])
 @pytest.mark.parametrize("icol", range(19))
 def test_kalker_table_nodes(inu, icol):
-    got = kalker_coefficients(KALKER_AB[icol], KALKER_NU[inu])
+    got = _kalker_coefficients(KALKER_AB[icol], KALKER_NU[inu])
     for k in range(3):
         want = KALKER[k][inu][icol]
         # equal to the printed digits (the table's values are reproduced at the nodes)
@@ -336,7 +346,7 @@ def linrol_reference(aob, nu):
 @pytest.mark.parametrize("nu", [0.1, 0.28, 0.3, 0.45])
 @pytest.mark.parametrize("icol", [0, 3, 7, 9, 12, 16, 18])
 def test_kalker_poisson_interpolation_matches_contact_linrol_at_nodes(nu, icol):
-    got = np.array([float(v) for v in kalker_coefficients(KALKER_AB[icol], nu)])
+    got = np.array([float(v) for v in _kalker_coefficients(KALKER_AB[icol], nu)])
     np.testing.assert_allclose(got, linrol_reference(KALKER_AB[icol], nu), rtol=1e-12)
 
 
@@ -357,62 +367,82 @@ def test_kalker_between_nodes_close_to_piecewise_interpolations(aob):
     interpolation; for a/b ≤ 2.2 also within 1.5 % of CONTACT's linear-in-g rule (which, for
     a > b, interpolates linearly in b/a a function that grows like (b/a)^-1 and so lies above
     the curve further out: 6-14 % high at a/b = 7)."""
-    got = np.array([float(v) for v in kalker_coefficients(aob, 0.28)])
+    got = np.array([float(v) for v in _kalker_coefficients(aob, 0.28)])
     np.testing.assert_allclose(got, loglog_reference(aob, 0.28), rtol=0.01)
     if aob <= 2.2:
         np.testing.assert_allclose(got, linrol_reference(aob, 0.28), rtol=0.015)
 
 
-@pytest.mark.parametrize("icol", range(1, 18))
-def test_kalker_derivative_continuous_across_nodes(icol):
-    node = KALKER_AB[icol]
+def _kalker_d1_d2(r):
+    """First and second derivatives of (C11, C22, C23) in a/b at ν = 0.28, each by jax.grad."""
+    d1, d2 = [], []
     for k in range(3):
         def f(r, k=k):
             return kalker_coefficients(r, 0.28)[k]
 
-        lo = float(jax.grad(f)(node * (1 - 1e-9)))
-        hi = float(jax.grad(f)(node * (1 + 1e-9)))
-        at = float(jax.grad(f)(node))
+        d1.append(jax.grad(f)(r))
+        d2.append(jax.grad(jax.grad(f))(r))
+    return jnp.stack(d1), jnp.stack(d2)
+
+
+# one compiled program for all the nodes and the three points around each
+_kalker_d1_d2_batch = jax.jit(jax.vmap(_kalker_d1_d2))
+
+
+@pytest.mark.parametrize("icol", range(1, 18))
+def test_kalker_derivative_continuous_across_nodes(icol):
+    node = KALKER_AB[icol]
+    d1, d2 = (np.asarray(v) for v in _kalker_d1_d2_batch(
+        jnp.array([node * (1 - 1e-9), node * (1 + 1e-9), node])))
+    for k in range(3):
+        lo, hi, at = (float(v) for v in d1[:, k])
         assert np.isfinite(lo) and np.isfinite(hi) and np.isfinite(at)
         assert lo == pytest.approx(hi, rel=1e-6)
         assert at == pytest.approx(hi, rel=1e-6)
         # second derivative too (natural cubic spline in log-log: C²)
-        lo2 = float(jax.grad(jax.grad(f))(node * (1 - 1e-9)))
-        hi2 = float(jax.grad(jax.grad(f))(node * (1 + 1e-9)))
+        lo2, hi2 = float(d2[0, k]), float(d2[1, k])
         assert lo2 == pytest.approx(hi2, rel=1e-5, abs=1e-6)
+
+
+@jax.jit  # one compiled program for all the parametrisations
+def _kalker_values_and_grads(aob):
+    vals = kalker_coefficients(aob, 0.28)
+    grads = [jax.grad(lambda r, k=k: kalker_coefficients(r, 0.28)[k])(aob) for k in range(3)]
+    dnu = [jax.grad(lambda v, k=k: kalker_coefficients(aob, v)[k])(0.28) for k in range(3)]
+    return vals, grads, dnu
 
 
 @pytest.mark.parametrize("aob", [1e-3, 0.05, 0.1, 10.0, 30.0, 1e3])
 def test_kalker_extrapolation_finite_and_smooth(aob):
-    vals = kalker_coefficients(aob, 0.28)
-    grads = [jax.grad(lambda r, k=k: kalker_coefficients(r, 0.28)[k])(aob) for k in range(3)]
-    dnu = [jax.grad(lambda v, k=k: kalker_coefficients(aob, v)[k])(0.28) for k in range(3)]
+    vals, grads, dnu = _kalker_values_and_grads(aob)
     assert all(np.isfinite(float(v)) and float(v) > 0 for v in vals)
     assert all(np.isfinite(float(g)) for g in grads + dnu)
 
 
 def test_kalker_stiffness_formula():
     a, b, G, nu = 7.2e-3, 5.4e-3, 8.1e10, 0.3
-    c11, c22, c23 = (float(v) for v in kalker_coefficients(a / b, nu))
-    f11, f22, f23 = (float(v) for v in kalker_stiffness(a, b, G, nu))
+    c11, c22, c23 = (float(v) for v in _kalker_coefficients(a / b, nu))
+    f11, f22, f23 = (float(v) for v in _kalker_stiffness(a, b, G, nu))
     assert f11 == pytest.approx(G * a * b * c11, rel=1e-14)
     assert f22 == pytest.approx(G * a * b * c22, rel=1e-14)
     assert f23 == pytest.approx(G * (a * b) ** 1.5 * c23, rel=1e-14)
     # at a/b = 1, nu = 0.25: Table E.3 gives C11 = 4.12, C22 = 3.67, C23 = 1.47
-    f11, f22, f23 = (float(v) for v in kalker_stiffness(5e-3, 5e-3, 8e10, 0.25))
+    f11, f22, f23 = (float(v) for v in _kalker_stiffness(5e-3, 5e-3, 8e10, 0.25))
     assert f11 == pytest.approx(8e10 * 25e-6 * 4.12, rel=1e-12)
     assert f22 == pytest.approx(8e10 * 25e-6 * 3.67, rel=1e-12)
     assert f23 == pytest.approx(8e10 * 125e-9 * 1.47, rel=1e-12)
 
 
 def test_kalker_stiffness_of_vanished_contact_is_zero_and_nan_free():
-    def stiff(N):
+    def f(N):
         a, b, _ = hertz_ellipse(N, 1.087, 1.667)
         return jnp.stack(kalker_stiffness(a, b, 8.1e10, 0.28))
 
+    stiff = jax.jit(f)  # one compiled program per function, not op by op
+    jac = jax.jit(jax.jacfwd(f))
     assert np.all(np.asarray(stiff(0.0)) == 0.0)
     for N in (0.0, 1e5):
-        assert np.all(np.isfinite(np.asarray(jax.jacfwd(stiff)(N))))
+        assert np.all(np.isfinite(np.asarray(jac(N))))
     # f ∝ N^(2/3) (f11, f22) and N (f23), since a, b ∝ N^(1/3) at fixed a/b
     r = np.asarray(stiff(2e5)) / np.asarray(stiff(1e5))
     np.testing.assert_allclose(r, [2 ** (2 / 3), 2 ** (2 / 3), 2.0], rtol=1e-12)
@@ -470,8 +500,8 @@ def _tk_law():
 def test_scale_tkachenko_slopes():
     law = _tk_law()
     N = 1e5
-    a, b, _ = hertz_ellipse(N, *relative_curvatures(0.46, jnp.inf, 0.3), E=2.1e11, nu=0.28)
-    f11, f22, _ = kalker_stiffness(a, b, 2.1e11 / (2 * 1.28), 0.28)
+    a, b, _ = _hertz_ellipse(N, *relative_curvatures(0.46, jnp.inf, 0.3), E=2.1e11, nu=0.28)
+    f11, f22, _ = _kalker_stiffness(a, b, 2.1e11 / (2 * 1.28), 0.28)
     new = scale_tkachenko(law, f11, f22, N)
     kx, ky = new.slopes()  # d/(c e)
     assert float(N * new.psi0 * kx) == pytest.approx(float(f11), rel=1e-12)

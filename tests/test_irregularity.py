@@ -124,6 +124,12 @@ def test_estimate_psd_convention_on_a_sine():
 # --------------------------------------------------------------------------------------------
 
 
+# One compiled program per irregularity and input shape for (offset, slope), which is what
+# Irregularity.offset and .slope return ([0] and [1] of offset_and_slope); run eagerly, every
+# primitive would compile alone at every new shape.
+_offset_and_slope = jax.jit(lambda irr, s: irr.offset_and_slope(s))
+
+
 def nonuniform_samples(n=400, seed=3):
     rng = np.random.default_rng(seed)
     s = 10.0 + np.cumsum(rng.uniform(0.2, 0.8, size=n))
@@ -143,14 +149,14 @@ def test_file_round_trip_nonuniform(tmp_path):
         np.testing.assert_allclose(y2, y, rtol=0, atol=1e-15)
         irr = load_irregularity(path)
         assert irr.source == str(path) and dict(irr.meta)["origin"] == "test"
-        err = np.max(np.abs(np.asarray(irr.offset(jnp.asarray(s))) - y))
+        err = np.max(np.abs(np.asarray(_offset_and_slope(irr, jnp.asarray(s))[0]) - y))
         assert err < 1e-9, err
         # the internal grid is uniform and not coarser than the smallest sample spacing
         assert irr.ds <= np.min(np.diff(s)) * (1 + 1e-9)
         assert irr.s_range == pytest.approx((s[0], s[-1]))
     # a coarser grid: resampled (exact at the grid nodes only), still close
     coarse = Irregularity.from_samples(s, y, ds=1.0)
-    err = np.abs(np.asarray(coarse.offset(jnp.asarray(s))) - y)
+    err = np.abs(np.asarray(_offset_and_slope(coarse, jnp.asarray(s))[0]) - y)
     inner = (s > s[0] + 5.0) & (s < s[-1] - 5.0)
     assert np.max(err) < 1e-4 and np.max(err[inner]) < 2e-5
 
@@ -163,8 +169,9 @@ def test_uniform_samples_natural_spline():
     assert irr.ds == pytest.approx(0.5) and irr.n == s.size - 1
     x = np.linspace(s[0], s[-1], 3001)
     cs = CubicSpline(s, y, bc_type="natural")
-    np.testing.assert_allclose(np.asarray(irr.offset(jnp.asarray(x))), cs(x), atol=1e-14)
-    np.testing.assert_allclose(np.asarray(irr.slope(jnp.asarray(x))), cs(x, 1), atol=1e-12)
+    off, sl = _offset_and_slope(irr, jnp.asarray(x))
+    np.testing.assert_allclose(np.asarray(off), cs(x), atol=1e-14)
+    np.testing.assert_allclose(np.asarray(sl), cs(x, 1), atol=1e-12)
     gs, gy = irr.grid()
     np.testing.assert_allclose(gs, s, atol=1e-9)
     np.testing.assert_allclose(gy, y, atol=1e-15)
@@ -173,32 +180,34 @@ def test_uniform_samples_natural_spline():
 def test_offset_slope_c1_and_taper():
     s, y = nonuniform_samples()
     irr = Irregularity.from_samples(s, y, taper=15.0)
+    offset = lambda x: _offset_and_slope(irr, x)[0]  # noqa: E731
+    slope = lambda x: _offset_and_slope(irr, x)[1]  # noqa: E731
     a, b = irr.s_range
     lo, hi = irr.support
     assert (lo, hi) == pytest.approx((a - 15.0, b + 15.0))
     # slope is the derivative of offset (central differences) everywhere, taper included
     x = np.concatenate([np.linspace(lo - 5.0, hi + 5.0, 2001), [a, b, lo, hi]])
     h = 1e-5
-    fd = (np.asarray(irr.offset(jnp.asarray(x + h))) - np.asarray(irr.offset(jnp.asarray(x - h))))
+    fd = (np.asarray(offset(jnp.asarray(x + h))) - np.asarray(offset(jnp.asarray(x - h))))
     fd /= 2 * h
-    sl = np.asarray(irr.slope(jnp.asarray(x)))
+    sl = np.asarray(slope(jnp.asarray(x)))
     assert np.max(np.abs(fd - sl)) < 1e-8
     # continuity of offset and slope across grid nodes and the taper joints
     nodes = np.concatenate([irr.s0 + irr.ds * np.arange(1, irr.n), [a, b, lo, hi]])
     eps = 1e-9
-    for f, tol in ((irr.offset, 1e-11), (irr.slope, 1e-8)):
+    for f, tol in ((offset, 1e-11), (slope, 1e-8)):
         left = np.asarray(f(jnp.asarray(nodes - eps)))
         right = np.asarray(f(jnp.asarray(nodes + eps)))
         assert np.max(np.abs(left - right)) < tol
     # perfect track beyond the taper, and the taper reaches the end values
     far = jnp.asarray([lo - 1.0, lo - 1e-3, hi + 1e-3, hi + 100.0])
-    assert np.all(np.asarray(irr.offset(far)) == 0.0) and np.all(np.asarray(irr.slope(far)) == 0)
-    assert float(irr.offset(a)) == pytest.approx(y[0], abs=1e-12)
-    assert float(irr.offset(b)) == pytest.approx(y[-1], abs=1e-12)
+    assert np.all(np.asarray(offset(far)) == 0.0) and np.all(np.asarray(slope(far)) == 0)
+    assert float(offset(a)) == pytest.approx(y[0], abs=1e-12)
+    assert float(offset(b)) == pytest.approx(y[-1], abs=1e-12)
     # the taper is bounded by a few times the end value / slope scale
     xt = jnp.linspace(lo, a, 200)
-    assert float(jnp.max(jnp.abs(irr.offset(xt)))) < 3 * (abs(y[0]) + 15.0 * abs(
-        float(irr.slope(a))))
+    assert float(jnp.max(jnp.abs(offset(xt)))) < 3 * (abs(y[0]) + 15.0 * abs(
+        float(slope(a))))
 
 
 def test_zero_and_scale():
@@ -217,12 +226,13 @@ def test_jit_vmap_grad():
     jit_off = jax.jit(lambda r, s: r.offset(s))
     np.testing.assert_allclose(np.asarray(jit_off(irr, x)), np.asarray(irr.offset(x)),
                                rtol=1e-13, atol=1e-18)
-    v = jax.vmap(irr.slope)(x)
+    v = jax.vmap(irr.slope)(x)  # eager: equal to the broadcast slope to round-off (1e-18)
     np.testing.assert_allclose(np.asarray(v), np.asarray(irr.slope(x)), rtol=0, atol=1e-18)
-    # d/ds offset = slope, and matches finite differences (inside and in the tapers)
-    g = jax.vmap(jax.grad(lambda s: irr.offset(s)))(x)
+    # d/ds offset = slope, and matches finite differences (inside and in the tapers); these
+    # two are jitted: one compiled program each, not op by op
+    g = jax.jit(jax.vmap(jax.grad(lambda s: irr.offset(s))))(x)
     np.testing.assert_allclose(np.asarray(g), np.asarray(irr.slope(x)), atol=1e-14)
-    gs = jax.vmap(jax.grad(lambda s: irr.slope(s)))(x)
+    gs = jax.jit(jax.vmap(jax.grad(lambda s: irr.slope(s))))(x)
     h = 1e-5
     fd = (irr.slope(x + h) - irr.slope(x - h)) / (2 * h)
     assert np.all(np.isfinite(np.asarray(gs)))

@@ -88,19 +88,29 @@ def test_value_hand_computed_point():
     np.testing.assert_allclose(adhesion_curve(DRY, 0.01), F / Q, rtol=1e-12)
 
 
+@jax.jit  # one compiled program for both laws (run eagerly, every primitive compiles alone)
+def _initial_slopes(law, s0):
+    dfx = jax.grad(lambda e: -law.forces(Q, e, 0.0)[0])(s0)
+    dfy = jax.grad(lambda e: -law.forces(Q, 0.0, e)[1])(s0)
+    return dfx, dfy
+
+
+_zero_creep_jacobian = jax.jit(
+    lambda law: jax.jacobian(lambda e: jnp.stack(law.forces(Q, e[0], e[1])))(jnp.zeros(2)))
+
+
 @pytest.mark.parametrize("law", [DRY, WET], ids=["dry", "wet"])
 def test_initial_slope(law):
     red = 0.5 * (float(law.k_a) + float(law.k_s))
     gab = float(law.G) * float(law.a_ref) * float(law.b_ref)
     fx_exp, fy_exp = red * gab * float(law.c11), red * gab * float(law.c22)
     np.testing.assert_allclose(law.slopes(), (fx_exp, fy_exp), rtol=1e-14)
-    dfx = lambda s0: jax.grad(lambda e: -law.forces(Q, e, 0.0)[0])(s0)
-    dfy = lambda s0: jax.grad(lambda e: -law.forces(Q, 0.0, e)[1])(s0)
     for s0 in (0.0, 1e-7, -1e-7):
-        np.testing.assert_allclose(dfx(s0), fx_exp, rtol=1e-6)
-        np.testing.assert_allclose(dfy(s0), fy_exp, rtol=1e-6)
+        dfx, dfy = _initial_slopes(law, s0)
+        np.testing.assert_allclose(dfx, fx_exp, rtol=1e-6)
+        np.testing.assert_allclose(dfy, fy_exp, rtol=1e-6)
     # at exactly zero creepage the Jacobian is diagonal (linear-theory form)
-    J = jax.jacobian(lambda e: jnp.stack(law.forces(Q, e[0], e[1])))(jnp.zeros(2))
+    J = _zero_creep_jacobian(law)
     np.testing.assert_allclose(J, -np.diag([fx_exp, fy_exp]), rtol=1e-12, atol=1e-6)
 
 
@@ -120,7 +130,8 @@ def test_odd_symmetry_and_direction():
             assert Sx * sx + Sy * sy < 0.0  # and opposing it
 
 
-def _all_grads(law, N, sx, sy, speed):
+@jax.jit  # one compiled program for all the points and both laws
+def _all_grads_jit(law, N, sx, sy, speed):
     def total(lw, N, sx, sy, speed):
         Sx, Sy = lw.forces(N, sx, sy, speed)
         return Sx + 2.0 * Sy
@@ -128,8 +139,11 @@ def _all_grads(law, N, sx, sy, speed):
     val = total(law, N, sx, sy, speed)
     g_law = eqx.filter_grad(total)(law, N, sx, sy, speed)
     g_args = jax.grad(total, argnums=(1, 2, 3, 4))(law, N, sx, sy, speed)
-    leaves = [val, *g_args, *jax.tree_util.tree_leaves(g_law)]
-    return np.array([float(x) for x in leaves])
+    return [val, *g_args, *jax.tree_util.tree_leaves(g_law)]
+
+
+def _all_grads(law, N, sx, sy, speed):
+    return np.array([float(x) for x in _all_grads_jit(law, N, sx, sy, speed)])
 
 
 @pytest.mark.parametrize("N, sx, sy", [(Q, 0.0, 0.0), (0.0, 0.01, 0.0), (0.0, 0.0, 0.0),
@@ -146,17 +160,23 @@ def test_finite_at_zero_creepage_and_zero_load(N, sx, sy):
         assert float(Sx) == 0.0 and float(Sy) == 0.0
 
 
+# compiled once per direction and shape for the loops below (eagerly, every primitive compiles
+# alone at every new shape)
+_adhesion_curve = jax.jit(adhesion_curve, static_argnames="direction")
+_friction = jax.jit(lambda law, w: law.friction(w))
+
+
 def test_saturation_bounded_by_mu0():
     s = jnp.concatenate([jnp.zeros(1), jnp.logspace(-7, 3, 400)])
     for law in (DRY, WET, make(POLACH_DRY, 0.0)):
         for speed in (0.0, 5.0, 20.0, 60.0):
             for N in (20e3, Q, 200e3):
                 for direction in "xy":
-                    k = np.asarray(adhesion_curve(law, s, direction, speed, N))
+                    k = np.asarray(_adhesion_curve(law, s, direction, speed, N))
                     assert np.all(k >= 0.0)
                     assert np.all(k < float(law.mu0))
                     # never above the local friction μ(w) either
-                    mu = np.asarray(law.friction(np.asarray(s) * speed))
+                    mu = np.asarray(_friction(law, np.asarray(s) * speed))
                     assert np.all(k <= mu * (1 + 1e-14))
 
 
@@ -184,7 +204,7 @@ def test_falling_friction_peak():
     peaks = {}
     for name, law in (("dry", DRY), ("wet", WET)):
         for direction in "xy":
-            k = np.asarray(adhesion_curve(law, s, direction, speed=20.0))
+            k = np.asarray(_adhesion_curve(law, s, direction, speed=20.0))
             i = int(np.argmax(k))
             assert 0 < i < len(s) - 1
             assert np.all(np.diff(k[: i + 1]) > 0.0)  # rises up to the peak
@@ -197,7 +217,7 @@ def test_falling_friction_peak():
     assert 0.38 < peaks["dry", "x"][0] < 0.42
     assert 0.21 < peaks["wet", "x"][0] < 0.24
     # without the falling friction (V = 0) the curve rises monotonically
-    k0 = np.asarray(adhesion_curve(DRY, s, speed=0.0))
+    k0 = np.asarray(_adhesion_curve(DRY, s, speed=0.0))
     assert np.all(np.diff(k0) > 0.0)
 
 
@@ -232,20 +252,21 @@ def test_jit_and_vmap():
     ref_x, ref_y = DRY.forces(Q, s, 0.5 * s, 20.0)  # broadcasting
     f = jax.jit(lambda law, e: law.forces(Q, e, 0.5 * e, 20.0))
     jx, jy = f(DRY, s)
-    vx, vy = jax.vmap(lambda e: DRY.forces(Q, e, 0.5 * e, 20.0))(s)
+    # the vmapped functions below are jitted: one compiled program each, not op by op
+    vx, vy = jax.jit(jax.vmap(lambda e: DRY.forces(Q, e, 0.5 * e, 20.0)))(s)
     for a, b in ((jx, ref_x), (jy, ref_y), (vx, ref_x), (vy, ref_y)):
         np.testing.assert_allclose(a, b, rtol=1e-13, atol=1e-9)
     # vmap over the load and the speed, jit of the adhesion curve, vmap of its gradient
     loads = jnp.array([50e3, Q, 150e3])
-    k = jax.vmap(lambda n: adhesion_curve(DRY, s, normal=n))(loads)
+    k = jax.jit(jax.vmap(lambda n: adhesion_curve(DRY, s, normal=n)))(loads)
     assert k.shape == (3, 101)
     kj = jax.jit(adhesion_curve, static_argnames="direction")(DRY, s, direction="y")
     np.testing.assert_allclose(kj, adhesion_curve(DRY, s, "y"), rtol=1e-13)
-    dk = jax.vmap(jax.grad(lambda e: adhesion_curve(DRY, e)))(s)
+    dk = jax.jit(jax.vmap(jax.grad(lambda e: adhesion_curve(DRY, e))))(s)
     assert np.all(np.isfinite(dk))
     # a law with batched parameters under vmap
     laws = jax.vmap(lambda mu: eqx.tree_at(lambda lw: lw.mu0, DRY, mu))(jnp.array([0.3, 0.55]))
-    kb = jax.vmap(lambda lw: adhesion_curve(lw, 0.03))(laws)
+    kb = jax.jit(jax.vmap(lambda lw: adhesion_curve(lw, 0.03)))(laws)
     assert kb.shape == (2,) and float(kb[0]) < float(kb[1])
 
 

@@ -75,8 +75,9 @@ def test_two_point_contact_load_moves_continuously():
     u0 = float(geo.flange_clearance)
     ys = jnp.linspace(u0 - 1e-3, u0 + 3e-3, 81)
     v = 20.0
-    con = wheelset_contact(geo, law, fl, q, v, ys, jnp.zeros_like(ys), jnp.zeros_like(ys),
-                           jnp.zeros_like(ys), jnp.full_like(ys, v) / geo.tread(ys)[0].mean(-1))
+    # jitted: one compiled program, not op by op
+    con = jax.jit(wheelset_contact)(geo, law, fl, q, v, ys, jnp.zeros_like(ys), jnp.zeros_like(ys),
+                                    jnp.zeros_like(ys), jnp.full_like(ys, v) / geo.tread(ys)[0].mean(-1))
     n1, n2 = np.asarray(con.N1[:, 1]), np.asarray(con.N2[:, 1])
     assert np.all(n2[np.asarray(ys) < u0] == 0)
     beyond = np.asarray(ys) > u0 + 1e-3
@@ -89,11 +90,13 @@ def test_catmull_rom_is_c1_and_exact_at_nodes():
     vals = jnp.asarray(np.sin(np.linspace(0, 3, 31)))
     x0, dx = 0.0, 0.1
     nodes = x0 + dx * jnp.arange(2, 29)
-    np.testing.assert_allclose(np.asarray(jax.vmap(lambda x: catmull_rom(x, x0, dx, vals))(nodes)),
-                               np.asarray(vals[2:29]), atol=1e-12)
+    # jitted: one compiled program each (eagerly, every primitive compiles alone)
+    at_nodes = jax.jit(jax.vmap(lambda x: catmull_rom(x, x0, dx, vals)))(nodes)
+    np.testing.assert_allclose(np.asarray(at_nodes), np.asarray(vals[2:29]), atol=1e-12)
     f = lambda x: catmull_rom(x, x0, dx, vals)  # noqa: E731
+    df = jax.jit(jax.grad(f))
     for node in (0.5, 1.2):
-        left, right = jax.grad(f)(node - 1e-9), jax.grad(f)(node + 1e-9)
+        left, right = df(node - 1e-9), df(node + 1e-9)
         assert abs(float(left) - float(right)) < 1e-6
 
 
@@ -112,7 +115,8 @@ def test_wear_parameter_moves_onset_and_has_gradients():
         return geo.__class__(**{**{k: getattr(geo, k) for k in geo.__dataclass_fields__},
                                 "wear": w}).flange_clearance
 
-    g = float(jax.grad(onset)(0.003))
+    g = float(jax.jit(jax.grad(onset))(0.003))  # jitted: one program, not op by op
     assert g == pytest.approx(1.0, abs=0.1)
-    pen = jax.grad(lambda w: jnp.sum(onset(w) * 0 + geo.flange(jnp.asarray([0.01]))[0]))(0.003)
+    pen = jax.jit(jax.grad(
+        lambda w: jnp.sum(onset(w) * 0 + geo.flange(jnp.asarray([0.01]))[0])))(0.003)
     assert np.isfinite(float(pen))

@@ -480,15 +480,25 @@ def test_tread_hollow(base):
     assert np.all(np.diff(w.z[(base.y > -29 * MM) & (base.y < 29 * MM)]) != 0)
 
 
-@pytest.mark.parametrize("t, d", [(0.0, 0.0), (4.0 * MM, 1.0 * MM), (10.5 * MM, 2.0 * MM)])
-def test_wear_gradients_finite_and_match_differences(base, t, d):
+@pytest.fixture(scope="module")
+def wear_functions(base):
+    """The worn profile on 301 points, f = Σ w·z and its gradient; the gradient and the jitted
+    worn_wheel_z compiled once for all the parametrisations below (not op by op)."""
     y = jnp.linspace(-0.069, 0.059, 301)
     wts = jnp.cos(40.0 * y)
 
     def f(tt, dd):
         return jnp.sum(wts * worn_wheel_z(y, base, tt, dd))
 
-    gt, gd = jax.grad(f, argnums=(0, 1))(t, d)
+    grad_f = jax.jit(jax.grad(f, argnums=(0, 1)))
+    jitted = jax.jit(lambda tt, dd: worn_wheel_z(y, base, tt, dd))
+    return y, f, grad_f, jitted
+
+
+@pytest.mark.parametrize("t, d", [(0.0, 0.0), (4.0 * MM, 1.0 * MM), (10.5 * MM, 2.0 * MM)])
+def test_wear_gradients_finite_and_match_differences(base, wear_functions, t, d):
+    y, f, grad_f, jitted = wear_functions
+    gt, gd = grad_f(t, d)
     assert np.isfinite(gt) and np.isfinite(gd) and abs(float(gt)) > 0 and abs(float(gd)) > 0
     h = 1e-7
     lo_t, hi_t = (t, t + 2 * h) if t == 0.0 else ((t - 2 * h, t) if t >= 10.5 * MM else (t - h, t + h))
@@ -496,7 +506,6 @@ def test_wear_gradients_finite_and_match_differences(base, t, d):
     fd_d = (f(t, d + h) - f(t, max(d - h, 0.0))) / (d + h - max(d - h, 0.0))
     assert float(gt) == pytest.approx(float(fd_t), rel=2e-3, abs=1e-6)
     assert float(gd) == pytest.approx(float(fd_d), rel=1e-6)
-    jitted = jax.jit(lambda tt, dd: worn_wheel_z(y, base, tt, dd))
     np.testing.assert_allclose(np.asarray(jitted(t, d)), np.asarray(worn_wheel_z(y, base, t, d)), atol=1e-15)
 
 
@@ -504,9 +513,10 @@ def test_thickness_reference_point_moves_by_exactly_t_with_unit_derivative(base)
     y_ref = -70 * MM + flange_thickness(base)
     z_ref = float(base.z_at(y_ref))
     point = lambda t: worn_wheel_z(y_ref - t, base, t, 0.0)
+    dpoint = jax.jit(jax.grad(point))  # one compiled program for the three t
     for t in (0.0, 2e-3, 9e-3):
         assert float(point(t)) == pytest.approx(z_ref, abs=1e-12)
-        assert float(jax.grad(point)(t)) == pytest.approx(0.0, abs=1e-9)
+        assert float(dpoint(t)) == pytest.approx(0.0, abs=1e-9)
 
 
 def test_profile_validation_and_spline():

@@ -27,7 +27,9 @@ checks this)::
 
 Importing wheelrail turns on JAX's 64-bit mode, here and nowhere else (the project needs x64
 everywhere): ``JAX_ENABLE_X64`` for a JAX imported later, ``jax.config`` for one imported
-already.
+already. Imported before JAX, it also adds :data:`CPU_CODEGEN_FLAG` to ``XLA_FLAGS`` (XLA's
+classic CPU fusion emitters: about 30 % less compile time, docs/compilation_cache.md) unless
+``XLA_FLAGS`` names that flag already.
 
 The public names are loaded on first use (PEP 562): ``import wheelrail`` imports neither JAX
 nor the subpackages, so that ``wheelrail --help`` answers at once; ``wheelrail.solve`` or
@@ -40,9 +42,19 @@ import os as _os
 import sys as _sys
 from typing import TYPE_CHECKING
 
+#: The XLA flag that importing wheelrail adds to ``XLA_FLAGS`` (see below).
+CPU_CODEGEN_FLAG = "--xla_cpu_use_fusion_emitters=false"
+
 _os.environ["JAX_ENABLE_X64"] = "True"  # read by JAX when it is imported
 if "jax" in _sys.modules:  # imported before wheelrail: switch it on there
     _sys.modules["jax"].config.update("jax_enable_x64", True)
+elif "xla_cpu_use_fusion_emitters" not in _os.environ.get("XLA_FLAGS", ""):
+    # XLA's CPU backend with its classic (non-MLIR) fusion emitters: the solve programs compile
+    # in about 30 % less time and run as fast (docs/compilation_cache.md); read when JAX
+    # starts its CPU backend, so only for a JAX not imported yet, and never over a choice of
+    # the user's (XLA_FLAGS="--xla_cpu_use_fusion_emitters=true" keeps XLA's default)
+    _os.environ["XLA_FLAGS"] = " ".join(
+        filter(None, [_os.environ.get("XLA_FLAGS", ""), CPU_CODEGEN_FLAG]))
 
 if TYPE_CHECKING:
     from ._util import InputError as InputError
