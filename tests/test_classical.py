@@ -1,6 +1,7 @@
 """Classical checks against closed forms (not against the code): Klingel's kinematic
 wavelength, its rigid-bogie form, the Routh–Hurwitz critical speed of the elastically
-restrained wheelset, decay/growth around it, and mirror symmetry y -> -y."""
+restrained wheelset (conical, and on S1002/UIC60 profiles with the gravitational stiffness),
+decay/growth around it, and mirror symmetry y -> -y."""
 
 import jax.numpy as jnp
 import numpy as np
@@ -103,6 +104,58 @@ def test_elastic_wheelset_critical_speed_routh_hurwitz():
     cs = wr.critical_speed(model, v_min=2.0, v_max=150.0, tol=1e-5)
     assert cs.found
     assert abs(cs.speed - expected) / expected < 0.01, (cs.speed, expected)
+
+
+def test_profile_wheelset_critical_speed_with_gravitational_stiffness():
+    """The same closed form for the wheelset on S1002/UIC60 1:40 profile tables (issue 17):
+    the contact-angle difference of the profiles adds the gravitational stiffness
+    k_g = 2 Q δ'(0)/cos² δ(0) to k_y (tread normals N1 = Q/cos δ push the wheelset back: the
+    lateral component −Σ_j side_j Q tan δ(side_j y)), the conicity is the linear one,
+    λ = r'(0) (Δr = 2 λ y), r0 = r(0), and f11, f22 come from N1 = Q/cos δ(0). δ(u) and r(u)
+    are the geometry's tables over the outward shift u (the model's input data; their
+    central differences at u = 0 are the derivatives of its C¹ interpolation there). Within
+    1 %; without k_g the closed form is 41 % lower, so the stiffness is in the equations."""
+    model = wr.bundled_vehicle("wheelset_elastic_s1002")
+    geo, law, ws, pr = model.geometry, model.creep, model.wheelsets, model.primary
+    assert float(geo.wear) == float(geo.wear_start) == 0.0  # the new profile: table row 0
+    du = float(geo.du)
+    i0 = int(round(-float(geo.u_start) / du))
+    assert abs(float(geo.u_start) + i0 * du) < 1e-12
+    r, delta = np.asarray(geo.r_tread)[0], np.asarray(geo.angle_tread)[0]
+    lam = (r[i0 + 1] - r[i0 - 1]) / (2 * du)
+    d_delta = (delta[i0 + 1] - delta[i0 - 1]) / (2 * du)
+    q = float(ws.wheel_load[0])
+    k_g = 2 * q * d_delta / np.cos(delta[i0]) ** 2
+    n1 = q / np.cos(delta[i0])
+    f11 = n1 * float(law.psi0) * float(law.dx) / (float(law.cx) * float(law.ex))
+    f22 = n1 * float(law.psi0) * float(law.dy) / (float(law.cy) * float(law.ey))
+    m, inertia = float(ws.mass[0]), float(ws.yaw_inertia[0])
+    kp, b = float(pr.k_psi[0]), float(geo.b)
+
+    def closed_form(ky):
+        a3 = 2 * (m * f11 * b * b + inertia * f22)
+        a1 = 2 * (f22 * kp + f11 * b * b * ky)
+        beta = m * kp + inertia * ky
+        delta4 = 4 * f11 * f22 * b * b
+        a0 = ky * kp + 4 * f11 * f22 * b * lam / r[i0]
+        return np.sqrt(a3 * a1 * delta4 / (a1**2 * m * inertia + a3**2 * a0 - a3 * a1 * beta))
+
+    # plausibility of the inputs: S1002/UIC60 1:40 centred, contact angle ~1:40, k_g >> k_y
+    assert 0.02 < delta[i0] < 0.03 and 0.05 < lam < 0.3 and k_g > 5 * float(pr.k_y[0])
+    expected = closed_form(float(pr.k_y[0]) + k_g)
+    cs = wr.critical_speed(model, v_min=2.0, v_max=150.0, tol=1e-5)
+    assert cs.found
+    assert abs(cs.speed - expected) / expected < 0.01, (cs.speed, expected)
+    assert closed_form(float(pr.k_y[0])) < 0.7 * cs.speed
+
+
+def test_conical_wheel_has_no_gravitational_stiffness():
+    """Conical geometry: both tread normals lean by the same cone angle whatever the shift, so
+    their lateral components cancel (no gravitational stiffness, stated in ConicalWheel)."""
+    geo = wr.bundled_vehicle("wheelset_elastic").geometry
+    for y in (-0.004, 0.0, 0.003):
+        _, angle = geo.tread(jnp.asarray(y))
+        np.testing.assert_array_equal(np.asarray(angle), np.full(2, np.asarray(angle)[0]))
 
 
 @pytest.mark.parametrize("factor,grows", [(0.85, False), (1.15, True)])

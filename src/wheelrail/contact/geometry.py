@@ -36,6 +36,12 @@ class ConicalWheel(AbstractContactGeometry):
     shift at which the flange meets the rail [m]; flange_angle γ2 [rad]; flange_dr: flange
     contact radius minus r0 [m]; flange_offset: lateral distance from the tread contact to the
     flange contact, towards the track centre [m].
+
+    No gravitational stiffness: both tread contact angles are the cone angle ``atan γ`` at any
+    shift, so the lateral components of the two tread normals cancel. Profile geometry
+    (:class:`~wheelrail.profiles.tables.ProfileGeometry`) has it, from the contact-angle
+    difference ``δ(u)`` of its tables: ``k_g = 2 Q δ'(0)/cos² δ(0)`` at the centred wheelset
+    (1.27 MN/m for S1002/UIC60 1:40 at Q = 54.5 kN; ``tests/test_classical.py``).
     """
 
     r0: jnp.ndarray

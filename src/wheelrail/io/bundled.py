@@ -15,6 +15,7 @@ BUNDLED = (
     "loco_2te116_worn_profile",
     "wheelset_free",
     "wheelset_elastic",
+    "wheelset_elastic_s1002",
     "bogie_rigid_3axle",
 )
 
