@@ -28,6 +28,7 @@ import platform
 import sys
 import time
 
+import wheelrail  # noqa: F401  (before JAX: x64 and wheelrail's XLA CPU flag, docs/compilation_cache.md)
 import jax
 import jax.numpy as jnp
 import numpy as np

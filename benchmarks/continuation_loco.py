@@ -13,6 +13,7 @@ from __future__ import annotations
 import sys
 import time
 
+import wheelrail  # noqa: F401  (before JAX: x64 and wheelrail's XLA CPU flag, docs/compilation_cache.md)
 import jax
 
 jax.config.update("jax_enable_x64", True)

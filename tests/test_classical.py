@@ -114,7 +114,12 @@ def test_profile_wheelset_critical_speed_with_gravitational_stiffness():
     λ = r'(0) (Δr = 2 λ y), r0 = r(0), and f11, f22 come from N1 = Q/cos δ(0). δ(u) and r(u)
     are the geometry's tables over the outward shift u (the model's input data; their
     central differences at u = 0 are the derivatives of its C¹ interpolation there). Within
-    1 %; without k_g the closed form is 41 % lower, so the stiffness is in the equations."""
+    1 %; without k_g the closed form is 41 % lower, so the stiffness is in the equations.
+
+    Both leave out the gravitational *yaw* term of Wickens' theory (about −2 Q b tan δ0 per
+    rad of yaw, 2.0 kN m/rad here, 0.7 % of k_ψ): the model turns the tread normals' lateral
+    force with the wheelset (eq. 10), where on a prismatic rail it stays in the track's
+    cross-section (README, Validation)."""
     model = wr.bundled_vehicle("wheelset_elastic_s1002")
     geo, law, ws, pr = model.geometry, model.creep, model.wheelsets, model.primary
     assert float(geo.wear) == float(geo.wear_start) == 0.0  # the new profile: table row 0
@@ -140,8 +145,10 @@ def test_profile_wheelset_critical_speed_with_gravitational_stiffness():
         a0 = ky * kp + 4 * f11 * f22 * b * lam / r[i0]
         return np.sqrt(a3 * a1 * delta4 / (a1**2 * m * inertia + a3**2 * a0 - a3 * a1 * beta))
 
-    # plausibility of the inputs: S1002/UIC60 1:40 centred, contact angle ~1:40, k_g >> k_y
+    # plausibility of the inputs: S1002/UIC60 1:40 centred, contact angle ~1:40, k_g >> k_y;
+    # and the figures quoted in the README and in ConicalWheel's docstring
     assert 0.02 < delta[i0] < 0.03 and 0.05 < lam < 0.3 and k_g > 5 * float(pr.k_y[0])
+    assert k_g == pytest.approx(1.27e6, rel=5e-3) and lam == pytest.approx(0.110, rel=5e-3)
     expected = closed_form(float(pr.k_y[0]) + k_g)
     cs = wr.critical_speed(model, v_min=2.0, v_max=150.0, tol=1e-5)
     assert cs.found
@@ -151,11 +158,26 @@ def test_profile_wheelset_critical_speed_with_gravitational_stiffness():
 
 def test_conical_wheel_has_no_gravitational_stiffness():
     """Conical geometry: both tread normals lean by the same cone angle whatever the shift, so
-    their lateral components cancel (no gravitational stiffness, stated in ConicalWheel)."""
-    geo = wr.bundled_vehicle("wheelset_elastic").geometry
-    for y in (-0.004, 0.0, 0.003):
-        _, angle = geo.tread(jnp.asarray(y))
-        np.testing.assert_array_equal(np.asarray(angle), np.full(2, np.asarray(angle)[0]))
+    without flange contact their lateral components cancel (no gravitational stiffness, stated
+    in ConicalWheel): with creep off (Ψ0 = 0) the lateral wheel forces sum to zero at a shift,
+    where on the S1002/UIC60 tables they push the wheelset back."""
+    import equinox as eqx
+
+    for name, restoring in (("wheelset_elastic", False), ("wheelset_elastic_s1002", True)):
+        model = wr.bundled_vehicle(name)
+        model = eqx.tree_at(lambda m: m.creep.psi0, model, jnp.zeros_like(model.creep.psi0))
+        asm = model.assemble()
+        for y in (-0.004, 0.003):
+            con = model.contact(asm, 20.0, model.initial_state(20.0, **{"ws1.y": y}))
+            assert float(jnp.max(con.N2)) == 0.0
+            total = float(jnp.sum(con.Y))
+            if restoring:
+                assert total * y < 0 and abs(total) > 1e3, (name, y, total)
+            else:
+                assert abs(total) < 1e-9 * float(model.wheelsets.wheel_load[0]), (y, total)
+            if not restoring:
+                _, angle = model.geometry.tread(jnp.asarray(y))
+                np.testing.assert_array_equal(np.asarray(angle), np.full(2, np.asarray(angle)[0]))
 
 
 @pytest.mark.parametrize("factor,grows", [(0.85, False), (1.15, True)])

@@ -41,6 +41,28 @@ def test_x64_whichever_is_imported_first():
     assert out.splitlines() == ["False", "True wheelrail.contact.creep"]
 
 
+def test_cpu_codegen_flag_added_unless_named_or_jax_first():
+    """wheelrail imported before JAX adds its XLA CPU flag to XLA_FLAGS (after the user's
+    flags); a value the user named is kept; a JAX imported first keeps XLA's default."""
+    code = "import os, wheelrail\nprint(repr(os.environ.get('XLA_FLAGS')))"
+    env = {k: v for k, v in os.environ.items() if k != "XLA_FLAGS"}
+    flag = "--xla_cpu_use_fusion_emitters=false"
+
+    def run(code, **extra):
+        proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                              env={**env, **extra}, timeout=300)
+        assert proc.returncode == 0, proc.stderr[-2000:]
+        return proc.stdout.strip()
+
+    assert run(code) == repr(flag)
+    assert run(code, XLA_FLAGS="--xla_dump_to=/tmp/x") == repr(f"--xla_dump_to=/tmp/x {flag}")
+    assert run(code, XLA_FLAGS="  ") == repr(flag)
+    named = "--xla_cpu_use_fusion_emitters=true"
+    assert run(code, XLA_FLAGS=named) == repr(named)
+    jax_first = "import os, jax, wheelrail\nprint(repr(os.environ.get('XLA_FLAGS')))"
+    assert run(jax_first) == "None"
+
+
 def test_command_line_makes_solves_storable_unless_told_otherwise():
     code = ("import equinox._errors as e\nfrom wheelrail.cli import make_solves_storable\n"
             "make_solves_storable()\nprint(e.EQX_ON_ERROR)")

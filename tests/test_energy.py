@@ -3,7 +3,10 @@ contact, the vehicle equations are conservative, so the total energy ½q̇ᵀMq�
 gravitational potential of profile geometry) must stay constant. M and K are the assembled
 constant matrices; the gravitational potential is integrated by hand from the tread normals'
 lateral components, −Σ_j side_j Q tan δ(side_j y) (N1 = Q/cos δ), with δ from the geometry's
-tables, independently of the vehicle equations."""
+tables, independently of the vehicle equations: trapezoidal rule on a 0.5 µm grid,
+interpolated linearly (error below 1e-8 of the energy). M and K are the model's own matrices,
+so a wrong spring value would still conserve energy: this checks that the equations are
+conservative; the classical checks check the values."""
 
 import equinox as eqx
 import jax
@@ -43,7 +46,7 @@ def _energies(model, init, speed=30.0, t_end=10.0, rtol=1e-10):
     energy = (0.5 * np.einsum("ti,ij,tj->t", qd, m_mat, qd)
               + 0.5 * np.einsum("ti,ij,tj->t", q, k_mat, q))
     assert float(jnp.max(model.contact(asm, speed, raw.ys).N2)) == 0.0  # no flange contact
-    assert np.all(ys[:, -1] == ys[0, -1])  # the spin stays (no creep, no torque)
+    assert np.all(ys[:, 2 * nq:] == ys[0, 2 * nq:])  # every spin stays (no creep, no torque)
     return energy, q
 
 
@@ -75,6 +78,7 @@ def test_profile_wheelset_energy_with_gravitational_potential():
     pot = np.concatenate([[0.0], np.cumsum(-0.5 * (force[1:] + force[:-1]) * np.diff(grid))])
     pot -= np.interp(0.0, grid, pot)
     energy, q = _energies(model, {"ws1.y": 0.003}, rtol=1e-12)
+    assert np.max(np.abs(q[:, 0])) < grid[-1]  # inside the tabulated potential
     total = energy + np.interp(q[:, 0], grid, pot)
     assert _drift(total) < 1e-6, _drift(total)
     assert _drift(energy) > 0.3, _drift(energy)

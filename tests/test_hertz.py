@@ -274,7 +274,7 @@ def test_vectorised_ellipse():
     B = jnp.array([1.0, 1.667, 0.5])
     a, b, p0 = jax.jit(hertz_ellipse)(jnp.full(3, 1e5), A, B)
     for i in range(3):
-        ai, bi, pi = _hertz_ellipse(1e5, float(A[i]), float(B[i]))  # the scalar program
+        ai, bi, pi = hertz_ellipse(1e5, float(A[i]), float(B[i]))  # eager, one scalar at a time
         assert float(a[i]) == pytest.approx(float(ai), rel=1e-13)
         assert float(b[i]) == pytest.approx(float(bi), rel=1e-13)
         assert float(p0[i]) == pytest.approx(float(pi), rel=1e-13)

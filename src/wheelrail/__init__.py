@@ -54,7 +54,7 @@ elif "xla_cpu_use_fusion_emitters" not in _os.environ.get("XLA_FLAGS", ""):
     # starts its CPU backend, so only for a JAX not imported yet, and never over a choice of
     # the user's (XLA_FLAGS="--xla_cpu_use_fusion_emitters=true" keeps XLA's default)
     _os.environ["XLA_FLAGS"] = " ".join(
-        filter(None, [_os.environ.get("XLA_FLAGS", ""), CPU_CODEGEN_FLAG]))
+        filter(None, [_os.environ.get("XLA_FLAGS", "").strip(), CPU_CODEGEN_FLAG]))
 
 if TYPE_CHECKING:
     from ._util import InputError as InputError

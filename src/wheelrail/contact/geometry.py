@@ -38,10 +38,14 @@ class ConicalWheel(AbstractContactGeometry):
     flange contact, towards the track centre [m].
 
     No gravitational stiffness: both tread contact angles are the cone angle ``atan γ`` at any
-    shift, so the lateral components of the two tread normals cancel. Profile geometry
+    shift, so without flange contact (equal tread normals) the lateral components of the two
+    tread normals cancel. Profile geometry
     (:class:`~wheelrail.profiles.tables.ProfileGeometry`) has it, from the contact-angle
     difference ``δ(u)`` of its tables: ``k_g = 2 Q δ'(0)/cos² δ(0)`` at the centred wheelset
-    (1.27 MN/m for S1002/UIC60 1:40 at Q = 54.5 kN; ``tests/test_classical.py``).
+    (1.27 MN/m for S1002/UIC60 1:40 at Q = 54.5 kN; ``tests/test_classical.py``). The
+    gravitational *yaw* term is not modelled with either geometry: the tread normals' lateral
+    force turns with the wheelset's yaw (eq. 10) instead of staying in the track's
+    cross-section.
     """
 
     r0: jnp.ndarray
