@@ -175,7 +175,6 @@ def test_conical_wheel_has_no_gravitational_stiffness():
                 assert total * y < 0 and abs(total) > 1e3, (name, y, total)
             else:
                 assert abs(total) < 1e-9 * float(model.wheelsets.wheel_load[0]), (y, total)
-            if not restoring:
                 _, angle = model.geometry.tread(jnp.asarray(y))
                 np.testing.assert_array_equal(np.asarray(angle), np.full(2, np.asarray(angle)[0]))
 
