@@ -264,7 +264,8 @@ def test_forward_and_reverse_agree_with_fit_loss(elastic):
 @pytest.mark.slow
 def test_reverse_mode_exact_where_default_checkpoints_were_not(loco):
     """A 2.5 s constant-step run: with diffrax's adjoint and solve's 128 checkpoints reverse
-    mode was off by 3.6e-5; through the discrete adjoint (no workaround in sensitivities) it
+    mode was off by 3.6e-5; now (no workaround in sensitivities; its save grid is on the step
+    grid, so the solve is wheelrail's scan, JAX's own reverse mode, docs/adjoint.md §3b) it
     agrees with forward mode to round-off."""
     res = S.yaw_amplitude(30.0, 2.5)
     names = ["geometry.conicity", "creep.psi0"]

@@ -141,7 +141,7 @@ def _sweep_fn(model: VehicleModel, st: _Settings, per_conicity: bool = False):
     def one(v, c=None):
         m = model if c is None else _with_conicity(model, c)
         y0 = m.initial_state(v, **init)
-        raw = solve(m, v, y0, jnp.asarray(ts), solver="tsit5", rtol=st.rtol, atol=st.atol,
+        raw = solve(m, v, y0, ts, solver="tsit5", rtol=st.rtol, atol=st.atol,
                     max_steps=st.max_steps, fixed_dt=st.fixed_dt)
         y = raw.ys[:, iy]
         a_prev = jnp.max(jnp.abs(y[w_prev]))

@@ -157,7 +157,7 @@ def _run(model, speed, t_end, init, kick, fixed_dt, n_save, solver, rtol, atol, 
     y0 = model.initial_state(speed, **(init if init is not None else _default_init(model, kick)))
     if max_steps is None:
         max_steps = int(math.ceil(t_end / fixed_dt)) + 16 if fixed_dt else 200_000
-    raw = solve(model, speed, y0, jnp.asarray(ts), solver=solver, rtol=rtol, atol=atol,
+    raw = solve(model, speed, y0, ts, solver=solver, rtol=rtol, atol=atol,
                 max_steps=max_steps, adjoint=adjoint, fixed_dt=fixed_dt)
     return ts, raw.ys
 

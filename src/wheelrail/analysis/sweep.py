@@ -261,7 +261,7 @@ class _Spec:
 
         dyn0, static = eqx.partition(self.model, eqx.is_array)
         params, init, metrics = self.params, dict(self.init), self.metrics
-        ts = jnp.asarray(self.ts)
+        ts = np.asarray(self.ts, dtype=float)  # numpy: solve can see it is a uniform grid
         i0 = int(np.searchsorted(self.ts, self.settle - 1e-12 * max(1.0, self.settle)))
         nan = jnp.nan
 

@@ -1,5 +1,6 @@
 """The vehicle: :mod:`.vehicle` (bodies, suspension, equations of motion), :mod:`.simulation`
-(diffrax solves) and :mod:`.stability` (linear critical speed).
+(diffrax solves; :mod:`.fixed_step`, constant steps on a uniform save grid as a scan) and
+:mod:`.stability` (linear critical speed).
 
 Imports ``contact``, ``track`` and ``_util``; never ``profiles`` (they meet only through the
 contact-geometry interface).
@@ -8,6 +9,9 @@ contact-geometry interface).
 from .adjoint import ReplayConfig as ReplayConfig
 from .adjoint import chunk_length as chunk_length
 from .adjoint import solve_discrete_adjoint as solve_discrete_adjoint
+from .fixed_step import block_length as block_length
+from .fixed_step import scan_solve as scan_solve
+from .fixed_step import uniform_plan as uniform_plan
 from .initial import LEADING_STATES as LEADING_STATES
 from .initial import lateral_kick as lateral_kick
 from .parameters import FIELDS as FIELDS

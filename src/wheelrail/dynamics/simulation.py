@@ -8,7 +8,9 @@ raising inside a ``vmap`` or a fit. Gradients: ``jax.grad`` through :func:`solve
 the reverse pass by the discrete adjoint of :mod:`wheelrail.dynamics.adjoint`, correct whatever
 the run length, save grid and checkpoint count (diffrax 0.7.2's ``RecursiveCheckpointAdjoint``
 is not: docs/adjoint.md); ``jax.jacfwd``/``jax.jvp`` need ``adjoint="forward"``
-(``diffrax.ForwardMode``).
+(``diffrax.ForwardMode``). Constant steps on a concrete save grid every ``m``-th step end are
+not a diffrax solve but a ``lax.scan`` of the same tableau (:mod:`wheelrail.dynamics.fixed_step`),
+which JAX differentiates in both modes (``loop="diffrax"`` keeps diffrax's loop).
 
 Solvers: ``"kvaerno5"`` (an L-stable ESDIRK method, fit for the stiffness of creep damping,
 whose time constants ``m·V/(2 f22)`` fall below a millisecond at low speed: at 2 m/s it needs
@@ -26,9 +28,11 @@ import diffrax
 import equinox as eqx
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from ..contact.wheelset import WheelContact
 from .adjoint import ReplayConfig, solve_discrete_adjoint
+from .fixed_step import scan_solve, uniform_plan
 from .vehicle import VehicleModel, vector_field
 
 __all__ = ["simulate", "solve", "Solution", "make_solver", "make_adjoint", "choose_solver", "postprocess",
@@ -169,6 +173,7 @@ def solve(
     s0=0.0,
     checkpoints: int | None = CHECKPOINTS,
     stepsize_controller=None,
+    loop: str = "scan",
 ) -> _Raw:
     """Integrate the vehicle from ``y0`` over the save grid ``ts`` (``ts[0]`` is the start).
 
@@ -193,8 +198,19 @@ def solve(
     map with the accepted step times frozen (for constant steps: the map itself), exact to
     round-off for any run length, save grid and ``checkpoints`` (which only sets the chunk
     length of its two-level checkpointing). Works under ``vmap``; ``ts`` is not
-    differentiable. A ``ClipStepSizeController`` with ``jump_ts`` keeps diffrax's adjoint."""
+    differentiable. A ``ClipStepSizeController`` with ``jump_ts`` keeps diffrax's adjoint.
+
+    ``loop="scan"`` (default): constant steps (``fixed_dt``) of an explicit solver on a
+    concrete save grid every ``m``-th step end (``linspace`` with ``(len(ts)-1)·m`` steps) run
+    as a ``lax.scan`` of the same Runge–Kutta tableau (:mod:`wheelrail.dynamics.fixed_step`:
+    the same discrete map, values equal to diffrax's to round-off, a program about half the
+    size; ``jax.grad`` is JAX's own reverse mode of the scan and ``jax.jvp`` needs no
+    ``adjoint="forward"``; ``checkpoints`` is not used). ``loop="diffrax"``, a diffrax adjoint
+    object, a ``stepsize_controller`` or any other grid use ``diffeqsolve``."""
+    if loop not in ("scan", "diffrax"):
+        raise ValueError(f"loop: must be 'scan' or 'diffrax' (got {loop!r})")
     args = model.run_args(speed, track, s0)
+    ts_given = ts  # numpy or a concrete array: inside jit, jnp.asarray would make it a tracer
     ts = jnp.asarray(ts, dtype=float)
     slv, ctrl = make_solver(choose_solver(solver, speed), rtol, atol)
     if stepsize_controller is not None:
@@ -214,6 +230,15 @@ def solve(
         return sol.ys, sol.result._value, sol.stats["num_accepted_steps"]  # noqa: SLF001
 
     z0 = jnp.asarray(y0) / scale
+    m = None
+    if loop == "scan" and fixed_dt is not None and stepsize_controller is None and isinstance(
+            adjoint, str):
+        m = uniform_plan(slv, ts_given, fixed_dt, max_steps)
+    if m is not None:
+        t0 = float(np.asarray(ts_given, dtype=float)[0])
+        ys = scan_solve(scaled_field, slv, z0, (args, scale), t0, float(fixed_dt), m, ts.shape[0])
+        steps = jnp.asarray((ts.shape[0] - 1) * m, dtype=jnp.int64)
+        return _Raw(ys * scale, jnp.zeros((), jnp.int32), steps)
     if isinstance(adjoint, str) and adjoint == "reverse" and not _has_jumps(ctrl):
         # The values are those of `primal` (diffrax's own solve, unchanged); only the reverse
         # pass is replaced by the discrete adjoint of wheelrail.dynamics.adjoint, whose
