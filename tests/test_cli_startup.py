@@ -8,6 +8,7 @@ Each check runs in a new interpreter (the test process has JAX imported already)
 from __future__ import annotations
 
 import os
+import re
 import subprocess
 import sys
 
@@ -75,8 +76,11 @@ def test_command_line_makes_solves_storable_unless_told_otherwise():
 
 
 def test_second_sweep_loads_its_solve_from_the_cache(tmp_path):
-    """Two runs of a small sweep in new processes: the first stores its batch program
-    (``jit_batch``, a diffrax solve), the second adds nothing and writes the same table."""
+    """Two runs of a small sweep in new processes: the first stores its chunk program (exported
+    with ``jax.export`` into ``programs/``, and compiled into JAX's cache), the second adds
+    nothing, prints that it used the stored program with under 2 s of compilation (issue 15:
+    no tracing, no lowering of the solve, the compiled code from the cache) and writes the
+    same table byte for byte."""
     cfg = tmp_path / "s.toml"
     cfg.write_text('[sweep]\nvehicle = "wheelset_elastic"\nt_end = "2 s"\nsettle = "1 s"\n'
                    'histories = false\nmetrics = ["max_abs_y1"]\n\n[sweep.grid]\n'
@@ -91,11 +95,18 @@ def test_second_sweep_loads_its_solve_from_the_cache(tmp_path):
                                str(tmp_path / out)], capture_output=True, text=True,
                               timeout=600, env={**env, "WHEELRAIL_CACHE_DIR": str(cache)})
         assert proc.returncode == 0, proc.stderr[-2000:]
-        return sorted(p.name for p in cache.rglob("*") if p.is_file())
+        summary = next(line for line in proc.stdout.splitlines() if " points in " in line)
+        files = sorted(str(p.relative_to(cache)) for p in cache.rglob("*") if p.is_file())
+        return files, summary
 
-    first = run("a")
-    assert any(name.startswith("jit_batch") for name in first), first
-    assert run("b") == first
+    first, s1 = run("a")
+    assert any(f.startswith("programs/sweep-") and f.endswith(".jaxexport") for f in first), first
+    assert any(not f.startswith("programs/") for f in first), first  # the compiled code
+    second, s2 = run("b")
+    assert second == first
+    assert "(stored program)" not in s1 and "(stored program)" in s2, (s1, s2)
+    compile_s = float(re.search(r"compile ([0-9.]+) s", s2).group(1))
+    assert compile_s < 2.0, s2
     assert (tmp_path / "a" / "sweep.csv").read_bytes() == (tmp_path / "b" / "sweep.csv").read_bytes()
 
 

@@ -299,6 +299,24 @@ def test_threads_and_speed_order_do_not_change_the_table(ws):
     assert "threads" in one_line(e)
 
 
+def test_program_store_is_skipped_for_programs_with_host_callbacks(ws, monkeypatch, tmp_path):
+    """With the program store on but equinox's runtime checks as host callbacks (the Python
+    default, EQX_ON_ERROR=raise; the command line uses nan), the chunk program cannot be
+    exported: the sweep compiles as usual, reports no stored program and writes nothing.
+    (The stored path itself: tests/test_cli_startup.py, in new processes.)"""
+    import equinox._errors as eqx_errors
+
+    if eqx_errors.EQX_ON_ERROR != "raise":
+        pytest.skip("this process runs with EQX_ON_ERROR=" + eqx_errors.EQX_ON_ERROR)
+    store = tmp_path / "programs"
+    monkeypatch.setenv(sw.PROGRAM_STORE_ENV, str(store))
+    assert sw.program_store_dir() == store
+    monkeypatch.setattr(sw, "_RUNNERS", {})  # compile here, not reuse another test's program
+    res = sw.run_sweep(ws, {"speed": np.array([20.0, 30.0])}, T_END, progress=False)
+    assert res.info["program_store"] is None and res.table["success"].all()
+    assert not store.exists() or not any(store.iterdir())
+
+
 # ------------------------------------------------------------------------ against single runs
 
 def test_vmapped_sweep_equals_single_runs_constant_step(ws):

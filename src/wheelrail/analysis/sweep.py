@@ -300,6 +300,9 @@ class _Spec:
             crit = limit_criteria(model)
             lim = reduce_times(limit_state_times(ts, con, model.wheelsets.wheel_load, speed,
                                                  crit, geometry=model.geometry))
+            # the criteria as a plain dict: the output is then made of dicts and tuples only,
+            # whose structure a stored program can keep (_compile_stored)
+            crit = {k: getattr(crit, k) for k in crit.__dataclass_fields__}
             return out, jnp.where(ok, y1, nan), raw.result, raw.num_steps, ok, (lim, crit)
 
         def batch(dyn, speeds, pvals):
@@ -311,7 +314,7 @@ class _Spec:
         """numpy columns of a computed chunk (its first ``n_real`` rows): metrics, success,
         message, steps, status, t_limit_s, and the period from the saved ws1.y; plus ``_ws1_y``
         with histories."""
-        from .limit_states import first_limit_state
+        from .limit_states import LimitCriteria, first_limit_state
         from .metrics import hunting_metrics, oscillation_regime
         from ..dynamics.simulation import result_message
 
@@ -339,7 +342,7 @@ class _Spec:
                 row = {k: tuple(np.asarray(a)[i] for a in v) for k, v in lim.items()}
                 state = first_limit_state(row)
                 if state.reached:
-                    crit_i = jax.tree_util.tree_map(lambda a, i=i: np.asarray(a)[i], crit)
+                    crit_i = LimitCriteria(**{k: np.asarray(a)[i] for k, a in crit.items()})
                     state = first_limit_state(row, crit_i.describe())
                     t_lim[i] = state.t
                 msgs.append(state.message)
@@ -394,7 +397,13 @@ class _Runner:
         self.dyn = dyn
         t0 = time.perf_counter()
         sp, pv = self._put(np.ones(chunk), np.ones((chunk, n_params)))
-        self.compiled = jax.jit(fn).lower(dyn, sp, pv).compile()
+        self.compiled, self.program_store = None, None
+        store = program_store_dir()
+        if store is not None and len(devs) == 1:
+            key = _program_key(spec, chunk, n_params, devs[0])
+            self.compiled, self.program_store = _compile_stored(store, key, fn, dyn, sp, pv)
+        if self.compiled is None:
+            self.compiled = jax.jit(fn).lower(dyn, sp, pv).compile()
         self.compile_s = time.perf_counter() - t0
         self.compiled_mb = None
         try:
@@ -418,6 +427,95 @@ class _Runner:
     def run(self, speeds, pvals, n_real):
         out = self.compiled(self.dyn, *self._put(speeds, pvals))
         return self.spec.finish(out, n_real)
+
+
+#: Environment variable naming the folder of stored (exported) chunk programs; the command
+#: line sets it beside JAX's compilation cache (wheelrail.cli._cache), Python callers may.
+PROGRAM_STORE_ENV = "WHEELRAIL_PROGRAM_STORE"
+
+
+def program_store_dir():
+    """The folder of stored chunk programs (``$WHEELRAIL_PROGRAM_STORE``), or None."""
+    from pathlib import Path
+
+    raw = os.environ.get(PROGRAM_STORE_ENV, "").strip()
+    return Path(raw) if raw else None
+
+
+def _code_fingerprint() -> str:
+    """What a stored program depends on besides the sweep: wheelrail's source, the versions
+    of jax, jaxlib, diffrax and equinox, XLA's flags, equinox's error mode and x64."""
+    import hashlib
+    from importlib import metadata
+    from pathlib import Path
+
+    h = hashlib.sha256()
+    root = Path(__file__).resolve().parents[1]
+    for f in sorted(root.rglob("*.py")):
+        h.update(str(f.relative_to(root)).encode())
+        h.update(f.read_bytes())
+    for dist in ("jax", "jaxlib", "diffrax", "equinox"):
+        try:
+            h.update(f"{dist}={metadata.version(dist)}".encode())
+        except metadata.PackageNotFoundError:
+            h.update(dist.encode())
+    for var in ("XLA_FLAGS", "EQX_ON_ERROR"):
+        h.update(f"{var}={os.environ.get(var, '')}".encode())
+    h.update(repr(jax.config.jax_enable_x64).encode())
+    return h.hexdigest()
+
+
+def _program_key(spec, chunk, n_params, device) -> str:
+    import hashlib
+
+    parts = (spec.compile_key(), str(chunk), str(n_params), device.platform,
+             getattr(device, "device_kind", ""), _code_fingerprint())
+    return hashlib.sha256("|".join(parts).encode()).hexdigest()[:32]
+
+
+def _compile_stored(store, key, fn, dyn, sp, pv):
+    """``(callable, "loaded" | "stored")`` for the chunk function from the program store: a
+    stored program (``jax.export``, so neither tracing nor lowering is repeated; its
+    compilation then comes from JAX's compilation cache) or, the first time, the program
+    exported, written and compiled the same way. ``(None, None)`` when the program cannot be
+    exported (host callbacks: ``EQX_ON_ERROR`` other than ``nan``) or the store is unusable;
+    the caller then compiles as usual."""
+    import pickle
+
+    from .._util.files import atomic_write
+
+    leaves, treedef = jax.tree_util.tree_flatten(dyn)
+    prog, tree_file = store / f"sweep-{key}.jaxexport", store / f"sweep-{key}.tree"
+    exp, out_tree, how = None, None, "loaded"
+    if prog.is_file() and tree_file.is_file():
+        try:
+            exp = jax.export.deserialize(bytearray(prog.read_bytes()))
+            out_tree = pickle.loads(tree_file.read_bytes())
+        except Exception:  # noqa: BLE001  (a stale or damaged file: export again)
+            exp = None
+    if exp is None:
+        trees = []
+
+        def flat(leaves, sp, pv):
+            out, tree = jax.tree_util.tree_flatten(fn(jax.tree_util.tree_unflatten(treedef, leaves), sp, pv))
+            trees.append(tree)
+            return out
+
+        try:
+            exp = jax.export.export(jax.jit(flat))(leaves, sp, pv)
+            out_tree, how = trees[0], "stored"
+            blob, tree_blob = exp.serialize(), pickle.dumps(out_tree)
+            atomic_write(prog, lambda fh: fh.write(blob), mode="wb")
+            atomic_write(tree_file, lambda fh: fh.write(tree_blob), mode="wb")
+        except Exception:  # noqa: BLE001  (not exportable, or the store is not writable)
+            if exp is None:
+                return None, None
+    compiled = jax.jit(exp.call).lower(leaves, sp, pv).compile()
+
+    def run(dyn, sp, pv):
+        return jax.tree_util.tree_unflatten(out_tree, compiled(jax.tree_util.tree_leaves(dyn), sp, pv))
+
+    return run, how
 
 
 #: The last compiled chunk function of this process (a local sweep, or a Dask worker's): a
@@ -760,6 +858,8 @@ def _execute_local(plan: SweepPlan, bar):
             bar.update(n_real)
     return parts, {"compile_s": runner.compile_s if compiled_now else 0.0,
                    "compile_reused": not compiled_now, "run_s": time.perf_counter() - t0,
+                   # "loaded" / "stored": the chunk program from / into the program store
+                   "program_store": runner.program_store if compiled_now else None,
                    "chunk_mb_compiled": runner.compiled_mb,
                    "n_devices": runner.n_devices, "threads": plan.threads,
                    "devices": [str(d) for d in _devices(plan.devices)]}

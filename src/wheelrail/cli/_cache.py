@@ -3,7 +3,10 @@
 A command's second run with the same shapes (the same vehicle structure, save grid, chunk
 size ...) loads its compiled programs from disk instead of compiling them again. The cache
 lives in ``$WHEELRAIL_CACHE_DIR``, else ``$XDG_CACHE_HOME/wheelrail/jax``, else
-``~/.cache/wheelrail/jax``; ``WHEELRAIL_CACHE_DIR=off`` turns it off. A cache the user set up
+``~/.cache/wheelrail/jax``; ``WHEELRAIL_CACHE_DIR=off`` turns it off. Sweeps also store their
+exported chunk programs in its ``programs/`` subfolder (``$WHEELRAIL_PROGRAM_STORE``,
+:func:`wheelrail.analysis.sweep.program_store_dir`), so that a second run neither traces nor
+compiles. A cache the user set up
 for JAX itself (``JAX_COMPILATION_CACHE_DIR``) is left as it is. Only the command line
 switches it on: a program importing wheelrail decides for itself."""
 
@@ -48,4 +51,9 @@ def enable_compilation_cache() -> Path | None:
 
     jax.config.update("jax_compilation_cache_dir", str(path))
     jax.config.update("jax_persistent_cache_min_compile_time_secs", MIN_COMPILE_S)
+    # sweeps also keep their exported chunk programs in it (no tracing on a second run;
+    # JAX's cache ignores the subfolder)
+    from ..analysis.sweep import PROGRAM_STORE_ENV
+
+    os.environ.setdefault(PROGRAM_STORE_ENV, str(path / "programs"))
     return path

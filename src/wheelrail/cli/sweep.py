@@ -44,7 +44,8 @@ def cmd_sweep(args) -> int:
     inf = res.info
     print(
         f"{res.n_points} points in {inf['n_chunks']} chunks of {inf['chunk_size']} "
-        f"({inf['backend']}): {inf['wall_s']:.1f} s wall, compile {inf['compile_s']:.1f} s, "
+        f"({inf['backend']}): {inf['wall_s']:.1f} s wall, compile {inf['compile_s']:.1f} s"
+        f"{' (stored program)' if inf.get('program_store') == 'loaded' else ''}, "
         f"steps mean {inf['steps']['mean']:.0f} / max {inf['steps']['max']}"
     )
     if res.n_failed:
