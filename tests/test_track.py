@@ -134,6 +134,95 @@ def test_quasi_static_curving_matches_hand_calculation(V, h, flange):
         assert float(np.max(np.asarray(sol.contact.N2))) == 0.0
 
 
+def _rigid_two_axle_bogie(tmp_path, k_psi="5 MN m/rad", c_psi="300 kN m s/rad"):
+    """The bundled rigid bogie with two axles 2.5 m apart, held to the track frame by a
+    lateral and a yaw spring (and dampers: stable to 46 m/s), Kalker's linear law
+    (f11 = 10 MN, f22 = 9 MN), no running resistance: the classical steady-curving setting."""
+    from wheelrail.io import load_vehicle
+    from wheelrail.io.bundled import bundled_vehicle_path
+
+    text = bundled_vehicle_path("bogie_rigid_3axle").read_text()
+    text = text.replace('wheelset_x = ["1.85 m", "0 m", "-1.85 m"]', 'wheelset_x = ["1.25 m", "-1.25 m"]')
+    text = text.replace('bogie_mount = "free"', 'bogie_mount = "track"')
+    assert 'wheelset_x = ["1.25 m", "-1.25 m"]' in text and 'bogie_mount = "track"' in text
+    text += (f'\n[secondary]\nk_y = "0.3 MN/m"\nc_y = "30 kN s/m"\nk_psi = "{k_psi}"\n'
+             f'c_psi = "{c_psi}"\n')
+    f = tmp_path / "bogie_rigid_2axle.toml"
+    f.write_text(text)
+    m = load_vehicle(f)
+    m = eqx.tree_at(lambda mm: mm.creep, m, KalkerLinear(f11=jnp.asarray(10e6), f22=jnp.asarray(9e6)))
+    zero = jnp.asarray(0.0)
+    return eqx.tree_at(lambda mm: (mm.traction.c0, mm.traction.c1, mm.traction.c2), m,
+                       (zero, zero, zero))
+
+
+def _rigid_bogie_curving(m, V, R, h, s_rail):
+    """Classical linear steady curving of a rigid bogie (Boocock 1969; Wickens, *Fundamentals
+    of rail vehicle dynamics*, 2003, ch. 6), conical wheels, no spin creep, no flange: bogie
+    centre y and yaw ψ relative to the local track, wheelsets at x_i = ±a with
+    y_i = y + x_i ψ − x_i² κ/2 and yaw ψ_i = ψ − x_i κ relative to their own local track::
+
+        lateral  Σ 2 f22 ψ_i − k_y y − M a_nc = 0                      (M: bogie + wheelsets)
+        yaw      Σ [−2 b f11 (b κ + λ y_i / r0) + x_i · 2 f22 ψ_i] − k_ψ ψ = 0
+
+    Returns (y_i, ψ_i, F_y,i = 2 f22 ψ_i) per wheelset."""
+    g, f11, f22 = m.geometry, float(m.creep.f11), float(m.creep.f22)
+    r0, b, lam = float(g.r0), float(g.b), float(g.conicity)
+    xs = np.asarray(m.wheelsets.x, dtype=float)
+    mass = float(jnp.sum(m.bogies.mass) + jnp.sum(m.wheelsets.mass))
+    ky, kp = float(m.secondary.k_y[0]), float(m.secondary.k_psi[0])
+    kap = 1.0 / R
+    a_nc = V * V * kap - GRAVITY * math.sin(math.asin(h / s_rail))
+    A = np.array([[-ky, 2 * f22 * len(xs)],
+                  [-2 * b * f11 * lam / r0 * len(xs), -2 * b * f11 * lam / r0 * xs.sum() - kp]])
+    rhs = np.array([mass * a_nc,
+                    np.sum(2 * b * f11 * (b * kap - lam * xs ** 2 * kap / (2 * r0))
+                           + 2 * f22 * xs ** 2 * kap)])
+    y, psi = np.linalg.solve(A, rhs)
+    ys, ps = y + xs * psi - xs ** 2 * kap / 2, psi - xs * kap
+    return ys, ps, 2 * f22 * ps
+
+
+def test_rigid_bogie_closed_form_is_the_textbook_one():
+    """The hand system above, without restraint or cant deficiency, gives the textbook offset
+    of a rigid bogie's wheelsets, ȳ = −(r0 κ/λ)(b + (f22/f11) a²/b) (outwards), and a leading
+    wheelset under-radial by a κ (positive angle of attack towards the outer rail)."""
+    from types import SimpleNamespace as NS
+
+    m = NS(geometry=NS(r0=0.46, b=0.75, conicity=0.1), creep=NS(f11=8e6, f22=7e6),
+           wheelsets=NS(x=np.array([1.3, -1.3]), mass=np.ones(2)), bogies=NS(mass=np.ones(1)),
+           secondary=NS(k_y=np.zeros(1), k_psi=np.zeros(1)))  # the numbers only
+    R = 2500.0
+    V = math.sqrt(GRAVITY * math.sin(math.asin(0.05 / 1.5)) * R)  # balance speed: a_nc = 0
+    ys, ps, _ = _rigid_bogie_curving(m, V, R, 0.05, 1.5)
+    expected = -(0.46 / (0.1 * R)) * (0.75 + (7e6 / 8e6) * 1.3 ** 2 / 0.75)
+    assert np.mean(ys) == pytest.approx(expected, rel=1e-12)
+    assert ps[0] == pytest.approx(-1.3 / R, abs=1e-15) and ps[1] == pytest.approx(1.3 / R)
+
+
+@pytest.mark.parametrize("V,R,h", [(25.0, 6000.0, 0.0), (15.0, 6000.0, 0.0),
+                                   (25.0, 6000.0, 0.03)])
+def test_rigid_two_axle_bogie_steady_curving_matches_the_classical_solution(tmp_path, V, R, h):
+    """Issue 17: a rigid two-axle bogie (wheelsets rigidly in the frame) in a steady curve,
+    with cant deficiency (+0.104 and +0.038 m/s²) and cant excess (−0.092 m/s²): wheelset
+    displacements, angles of attack and lateral creep forces against the classical linear
+    solution (:func:`_rigid_bogie_curving`) to 1e-4. This needs each rigidly mounted
+    wheelset's yaw and displacement relative to *its own* local track (the heading difference
+    a κ and the versine), not its bogie's (dynamics/vehicle.py, track_inputs)."""
+    m = _rigid_two_axle_bogie(tmp_path)
+    s_rail = 1.5
+    trk = build_track([TrackElement("straight", 20.0), TrackElement("spiral", 80.0),
+                       TrackElement("curve", 2000.0, radius=R, cant=h)], s_rail=s_rail)
+    sol = wr.simulate(m, V, 60.0, track=trk, n_save=601, solver="tsit5")
+    assert sol.success and float(jnp.max(sol.contact.N2)) == 0.0  # no flange contact
+    ys, ps, fy = _rigid_bogie_curving(m, V, R, h, s_rail)
+    assert np.max(np.abs(np.asarray(sol.y[-1] - sol.y[-50]))) < 1e-9  # steady
+    np.testing.assert_allclose(np.asarray(sol.y[-1]), ys, rtol=1e-4)
+    np.testing.assert_allclose(np.asarray(sol.psi[-1]), ps, rtol=1e-4)
+    np.testing.assert_allclose(np.asarray(sol.contact.Fy[-1]), fy, rtol=1e-4)
+    assert ps[0] < 0 < ps[1] and fy[0] < 0  # leading wheelset: angle of attack, force outwards
+
+
 def test_right_hand_curve_mirrors_left_hand():
     m = wr.bundled_vehicle("loco_2te116_worn")
     left = build_track([TrackElement("straight", 10.0), TrackElement("spiral", 40.0),

@@ -133,13 +133,18 @@ class Assembled(NamedTuple):
     el_c: jnp.ndarray  # (ne, 2): c_y, c_psi
     el_x: jnp.ndarray  # (ne, 2): X of the child, X of the parent
     ws_x: jnp.ndarray  # (nw,) X of every wheelset
+    # (nw,) X of the body whose local track a wheelset's rows b_y, b_psi refer to: the bogie
+    # for a rigidly mounted wheelset, else the wheelset itself (track_inputs: heading, versine)
+    ws_ref_x: jnp.ndarray
 
 
 class TrackInputs(NamedTuple):
     """Track quantities at the bodies' positions at one time (or a batch of times): see
     :mod:`wheelrail.track.layout`. ``gen`` (…, nq): generalised forces from the track (centrifugal
     less gravity, transition yaw inertia, pre-deflected suspension); per wheelset (…, nw):
-    ``y_p``, ``vy_p`` rail offset and its rate, ``kappa`` curvature."""
+    ``y_p``, ``vy_p`` rail offset and its rate, ``kappa`` curvature; ``psi_p``, ``vpsi_p`` the
+    yaw of the local track at a rigidly mounted wheelset relative to that at its bogie, and
+    its rate (zero for wheelsets with their own DOFs); ``y_p`` then includes the versine."""
 
     gen: jnp.ndarray
     y_p: jnp.ndarray
@@ -147,6 +152,8 @@ class TrackInputs(NamedTuple):
     kappa: jnp.ndarray
     s_ws: jnp.ndarray
     blade: tuple | None = None  # (w, r, γ3, k_b) per wheel in a switch panel (turnout.py)
+    psi_p: jnp.ndarray | float = 0.0
+    vpsi_p: jnp.ndarray | float = 0.0
 
 
 class VehicleModel(eqx.Module):
@@ -257,7 +264,7 @@ class VehicleModel(eqx.Module):
                 k, c = add_element(k, c, gy, gp, self.secondary, i, xb, zero)
             elif parent == PARENT_TRACK:
                 k, c = add_element(k, c, by, bp, self.secondary, i, xb, xb)
-        b_y, b_p, ws_x = [], [], []
+        b_y, b_p, ws_x, ws_ref_x = [], [], [], []
         for w in range(self.n_wheelsets):
             by, bp = rows("ws", w)
             b_y.append(by)
@@ -266,6 +273,7 @@ class VehicleModel(eqx.Module):
             parent = self.wheelset_parent[w]
             xw = self.wheelsets.x[w] + (self.bogies.x[parent] if parent >= 0 else 0.0)
             ws_x.append(xw)
+            ws_ref_x.append(self.bogies.x[parent] if self.wheelset_rigid[w] else xw)
             bodies.append((by, bp, self.wheelsets.mass[w], self.wheelsets.yaw_inertia[w], xw))
             if self.wheelset_rigid[w]:
                 continue
@@ -283,7 +291,8 @@ class VehicleModel(eqx.Module):
         bd = [jnp.stack([jnp.asarray(b[i], dtype=float) for b in bodies]) for i in range(5)]
         return Assembled(jnp.linalg.inv(m), k, c, jnp.stack(b_y), jnp.stack(b_p),
                          bd[0], bd[1], bd[2], bd[3], bd[4], el[0], el[1], el[2], el[3], el[4],
-                         jnp.stack([jnp.asarray(x, dtype=float) for x in ws_x]))
+                         jnp.stack([jnp.asarray(x, dtype=float) for x in ws_x]),
+                         jnp.stack([jnp.asarray(x, dtype=float) for x in ws_ref_x]))
 
     def track_inputs(self, asm: Assembled, track, speed, s_ref) -> TrackInputs:
         """Track quantities for the reference position ``s_ref`` (scalar or (nt,)): see
@@ -307,6 +316,15 @@ class VehicleModel(eqx.Module):
         gen = gen - f_y @ asm.el_gy - f_p @ asm.el_gp
         s_ws = s_ref + asm.ws_x
         y_p, slope = track.rail_offset(s_ws)
+        # a rigidly mounted wheelset's rows give its displacement and yaw relative to the local
+        # track at its bogie (s_r); relative to its own local track they lose the heading
+        # difference and the versine, the same geometry as a pre-deflected suspension element
+        s_r = s_ref + asm.ws_ref_x
+        th_w, th_r = track.heading(s_ws), track.heading(s_r)
+        psi_p = th_w - th_r
+        y_p = y_p + track.lateral(s_ws) - track.lateral(s_r) - th_r * (s_ws - s_r)
+        vpsi_p = speed * (track.curvature(s_ws) - track.curvature(s_r))
+        vy_p = speed * slope + speed * (th_w - th_r - track.curvature(s_r) * (s_ws - s_r))
         blade = None
         to = track.turnout
         if to is not None:
@@ -317,8 +335,8 @@ class VehicleModel(eqx.Module):
                 blade = (pair(w, far), pair(r, none), to.blade_angle, to.blade_stiffness)
             else:
                 blade = (pair(far, w), pair(none, r), to.blade_angle, to.blade_stiffness)
-        return TrackInputs(gen=gen, y_p=y_p, vy_p=speed * slope, kappa=track.curvature(s_ws),
-                           s_ws=s_ws, blade=blade)
+        return TrackInputs(gen=gen, y_p=y_p, vy_p=vy_p, kappa=track.curvature(s_ws),
+                           s_ws=s_ws, blade=blade, psi_p=psi_p, vpsi_p=vpsi_p)
 
     # ------------------------------------------------------------ physics
     def traction_torque(self, speed):
@@ -346,7 +364,9 @@ class VehicleModel(eqx.Module):
         omega = self.split_state(y)[2]
         blade = None
         if trk is not None:
-            yw, vyw, vpw = yw - trk.y_p, vyw - trk.vy_p, vpw + speed * trk.kappa
+            # relative to the wheelset's local track; the absolute yaw rate for eqs. (5)-(6)
+            yw, vyw = yw - trk.y_p, vyw - trk.vy_p
+            pw, vpw = pw - trk.psi_p, vpw - trk.vpsi_p + speed * trk.kappa
             blade = trk.blade
         return wheelset_contact(
             self.geometry, self.creep, self.flange, self.wheelsets.wheel_load,
