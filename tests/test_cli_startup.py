@@ -80,7 +80,7 @@ def test_second_sweep_loads_its_solve_from_the_cache(tmp_path):
     with ``jax.export`` into ``programs/``, and compiled into JAX's cache), the second adds
     nothing, prints that it used the stored program with under 2 s of compilation (issue 15:
     no tracing, no lowering of the solve, the compiled code from the cache) and writes the
-    same table byte for byte."""
+    same table byte for byte; a damaged stored program is replaced, with the same table."""
     cfg = tmp_path / "s.toml"
     cfg.write_text('[sweep]\nvehicle = "wheelset_elastic"\nt_end = "2 s"\nsettle = "1 s"\n'
                    'histories = false\nmetrics = ["max_abs_y1"]\n\n[sweep.grid]\n'
@@ -108,6 +108,12 @@ def test_second_sweep_loads_its_solve_from_the_cache(tmp_path):
     compile_s = float(re.search(r"compile ([0-9.]+) s", s2).group(1))
     assert compile_s < 2.0, s2
     assert (tmp_path / "a" / "sweep.csv").read_bytes() == (tmp_path / "b" / "sweep.csv").read_bytes()
+    # a damaged stored program is exported again, with the same table
+    prog = next(cache.glob("programs/*.jaxexport"))
+    prog.write_bytes(b"not a program")
+    third, s3 = run("c")
+    assert third == first and "(stored program)" not in s3 and prog.stat().st_size > 1000
+    assert (tmp_path / "a" / "sweep.csv").read_bytes() == (tmp_path / "c" / "sweep.csv").read_bytes()
 
 
 def test_console_run_with_a_quantity_option_is_storable_and_python_calls_are_not(tmp_path):

@@ -68,8 +68,7 @@ def test_scan_is_diffraxs_map_and_its_gradients_are_exact(solver, m):
     fd = [(float(lj(q0.at[i].add(h[i]))) - float(lj(q0.at[i].add(-h[i])))) / (2 * h[i])
           for i in range(3)]
     np.testing.assert_allclose(g_rev, fd, rtol=1e-6)
-    d = block_length(m)  # the blocks the reverse pass recomputes: 10, 50 and 1 steps here
-    assert m % d == 0 and d <= BLOCK and (d == m) == (m <= BLOCK)
+    assert block_length(m) == {10: 10, 100: 50, 67: 1}[m] and BLOCK == 64  # the splits tested
 
 
 def test_scan_only_where_it_is_the_same_map():
@@ -83,6 +82,10 @@ def test_scan_only_where_it_is_the_same_map():
     assert uniform_plan(tsit, np.array([0.0, 0.01, 0.03]), 1e-3, 10 ** 6) is None  # uneven
     assert uniform_plan(tsit, np.array([0.0]), 1e-3, 10 ** 6) is None
     assert uniform_plan(diffrax.Kvaerno5(), np.linspace(0.0, 3.0, 301), 1e-3, 10 ** 6) is None
+    seen_dt = []  # a traced step (diffrax accepts one): diffrax's loop, no error
+    jax.jit(lambda dt: seen_dt.append(uniform_plan(tsit, np.linspace(0.0, 3.0, 301), dt, 10 ** 6))
+            or dt)(1e-3)
+    assert seen_dt == [None]
     seen = []
     jax.jit(lambda ts: seen.append(uniform_plan(tsit, ts, 1e-3, 10 ** 6)) or ts)(
         jnp.linspace(0.0, 3.0, 301))
@@ -97,7 +100,7 @@ def loco():
 KICK = {"bogie1.y": 0.009, "ws1.y": 0.009, "ws2.y": 0.009, "ws3.y": 0.009}
 
 
-def test_locomotive_scan_against_diffrax_and_central_differences(loco):
+def test_locomotive_scan_against_diffrax_and_central_differences(loco, monkeypatch):
     """Worn locomotive, 2 s of 1 ms steps saved every 10 ms: ``solve``'s scan (the default
     for this grid) and ``loop="diffrax"`` give the same trajectory to 1e-10 of each state's
     scale, 2000 steps, success; the gradient of a loss of wheelset 1's displacement and the
@@ -116,8 +119,15 @@ def test_locomotive_scan_against_diffrax_and_central_differences(loco):
         ys = run(p, loop, adjoint).ys
         return jnp.mean(ys[:, iy] ** 2) * 1e4 + jnp.mean(ys[:, iy + 1] ** 2) * 1e5
 
+    import wheelrail.dynamics.simulation as sim
+
+    calls = []  # the scan really runs for loop="scan" (and only there)
+    monkeypatch.setattr(sim, "scan_solve", lambda *a, **k: calls.append(1) or scan_solve(*a, **k))
     p0 = jnp.array([31.0, 1.05])
+    jax.eval_shape(lambda p: run(p, "diffrax"), p0)
+    assert calls == []
     a, b = jax.jit(lambda p: (run(p, "scan"), run(p, "diffrax")))(p0)
+    assert calls == [1]
     scale = np.asarray(state_scale(loco, 31.0))
     assert int(a.result) == 0 and int(a.num_steps) == 2000 == int(b.num_steps)
     np.testing.assert_allclose(np.asarray(a.ys) / scale, np.asarray(b.ys) / scale, rtol=0,

@@ -397,17 +397,19 @@ class _Runner:
         self.dyn = dyn
         t0 = time.perf_counter()
         sp, pv = self._put(np.ones(chunk), np.ones((chunk, n_params)))
-        self.compiled, self.program_store = None, None
+        self.compiled, self.program_store, executable = None, None, None
         store = program_store_dir()
         if store is not None and len(devs) == 1:
             key = _program_key(spec, chunk, n_params, devs[0])
-            self.compiled, self.program_store = _compile_stored(store, key, fn, dyn, sp, pv)
+            stored = _compile_stored(store, key, fn, dyn, sp, pv, devs[0].platform)
+            if stored is not None:
+                self.compiled, executable, self.program_store = stored
         if self.compiled is None:
-            self.compiled = jax.jit(fn).lower(dyn, sp, pv).compile()
+            self.compiled = executable = jax.jit(fn).lower(dyn, sp, pv).compile()
         self.compile_s = time.perf_counter() - t0
         self.compiled_mb = None
         try:
-            ma = self.compiled.memory_analysis()
+            ma = executable.memory_analysis()
             self.compiled_mb = (ma.temp_size_in_bytes + ma.output_size_in_bytes
                                 + ma.argument_size_in_bytes) / 2**20
         except Exception:  # noqa: BLE001  (not every backend reports it)
@@ -443,26 +445,34 @@ def program_store_dir():
 
 
 def _code_fingerprint() -> str:
-    """What a stored program depends on besides the sweep: wheelrail's source, the versions
-    of jax, jaxlib, diffrax and equinox, XLA's flags, equinox's error mode and x64."""
+    """What a stored program depends on besides the sweep: wheelrail's source, the versions of
+    the packages its tracing runs through, XLA's flags, equinox's error mode (as equinox read
+    it at import) and x64."""
     import hashlib
     from importlib import metadata
     from pathlib import Path
+
+    import equinox._config as eqx_config
 
     h = hashlib.sha256()
     root = Path(__file__).resolve().parents[1]
     for f in sorted(root.rglob("*.py")):
         h.update(str(f.relative_to(root)).encode())
         h.update(f.read_bytes())
-    for dist in ("jax", "jaxlib", "diffrax", "equinox"):
+    for dist in STORE_DISTRIBUTIONS:
         try:
             h.update(f"{dist}={metadata.version(dist)}".encode())
         except metadata.PackageNotFoundError:
             h.update(dist.encode())
-    for var in ("XLA_FLAGS", "EQX_ON_ERROR"):
-        h.update(f"{var}={os.environ.get(var, '')}".encode())
+    h.update(f"XLA_FLAGS={os.environ.get('XLA_FLAGS', '')}".encode())
+    h.update(f"EQX_ON_ERROR={eqx_config.EQX_ON_ERROR}".encode())
     h.update(repr(jax.config.jax_enable_x64).encode())
     return h.hexdigest()
+
+
+#: packages whose code the chunk function is traced through (their versions key the store)
+STORE_DISTRIBUTIONS = ("jax", "jaxlib", "diffrax", "equinox", "lineax", "optimistix", "numpy",
+                       "jaxtyping")
 
 
 def _program_key(spec, chunk, n_params, device) -> str:
@@ -473,49 +483,63 @@ def _program_key(spec, chunk, n_params, device) -> str:
     return hashlib.sha256("|".join(parts).encode()).hexdigest()[:32]
 
 
-def _compile_stored(store, key, fn, dyn, sp, pv):
-    """``(callable, "loaded" | "stored")`` for the chunk function from the program store: a
-    stored program (``jax.export``, so neither tracing nor lowering is repeated; its
-    compilation then comes from JAX's compilation cache) or, the first time, the program
-    exported, written and compiled the same way. ``(None, None)`` when the program cannot be
-    exported (host callbacks: ``EQX_ON_ERROR`` other than ``nan``) or the store is unusable;
-    the caller then compiles as usual."""
+def _compile_stored(store, key, fn, dyn, sp, pv, platform):
+    """``(callable, executable, "loaded" | "stored" | "not stored")`` for the chunk function
+    through the program store: a stored program (``jax.export``, so neither tracing nor
+    lowering is repeated; its compilation then comes from JAX's compilation cache), or the
+    program exported, written (when the store is writable) and compiled the same way. None
+    when the process's programs cannot be exported (equinox's runtime checks as host
+    callbacks: ``EQX_ON_ERROR`` other than ``nan``) or exporting fails: the caller compiles as
+    usual. A stored file that cannot be read or does not fit is exported again."""
     import pickle
+
+    import equinox._config as eqx_config
 
     from .._util.files import atomic_write
 
+    if eqx_config.EQX_ON_ERROR != "nan":
+        return None  # host callbacks: not exportable (and not worth a second trace)
     leaves, treedef = jax.tree_util.tree_flatten(dyn)
     prog, tree_file = store / f"sweep-{key}.jaxexport", store / f"sweep-{key}.tree"
-    exp, out_tree, how = None, None, "loaded"
+
+    def compiled_from(exp, out_tree):
+        executable = jax.jit(exp.call).lower(leaves, sp, pv).compile()
+
+        def run(dyn, sp, pv):
+            out = executable(jax.tree_util.tree_leaves(dyn), sp, pv)
+            return jax.tree_util.tree_unflatten(out_tree, out)
+
+        return run, executable
+
     if prog.is_file() and tree_file.is_file():
         try:
             exp = jax.export.deserialize(bytearray(prog.read_bytes()))
             out_tree = pickle.loads(tree_file.read_bytes())
-        except Exception:  # noqa: BLE001  (a stale or damaged file: export again)
-            exp = None
-    if exp is None:
-        trees = []
+            if out_tree.num_leaves != len(exp.out_avals):
+                raise ValueError("output structure does not fit the program")
+            return (*compiled_from(exp, out_tree), "loaded")
+        except Exception:  # noqa: BLE001  (stale or damaged: export it again)
+            pass
+    trees = []
 
-        def flat(leaves, sp, pv):
-            out, tree = jax.tree_util.tree_flatten(fn(jax.tree_util.tree_unflatten(treedef, leaves), sp, pv))
-            trees.append(tree)
-            return out
+    def flat(leaves, sp, pv):
+        out, tree = jax.tree_util.tree_flatten(fn(jax.tree_util.tree_unflatten(treedef, leaves), sp, pv))
+        trees.append(tree)
+        return out
 
-        try:
-            exp = jax.export.export(jax.jit(flat))(leaves, sp, pv)
-            out_tree, how = trees[0], "stored"
-            blob, tree_blob = exp.serialize(), pickle.dumps(out_tree)
-            atomic_write(prog, lambda fh: fh.write(blob), mode="wb")
-            atomic_write(tree_file, lambda fh: fh.write(tree_blob), mode="wb")
-        except Exception:  # noqa: BLE001  (not exportable, or the store is not writable)
-            if exp is None:
-                return None, None
-    compiled = jax.jit(exp.call).lower(leaves, sp, pv).compile()
-
-    def run(dyn, sp, pv):
-        return jax.tree_util.tree_unflatten(out_tree, compiled(jax.tree_util.tree_leaves(dyn), sp, pv))
-
-    return run, how
+    try:
+        exp = jax.export.export(jax.jit(flat), platforms=[platform])(leaves, sp, pv)
+        out_tree = trees[0]
+        blob, tree_blob = exp.serialize(), pickle.dumps(out_tree)
+    except Exception:  # noqa: BLE001  (not exportable: the caller compiles as usual)
+        return None
+    how = "stored"
+    try:
+        atomic_write(prog, lambda fh: fh.write(blob), mode="wb")
+        atomic_write(tree_file, lambda fh: fh.write(tree_blob), mode="wb")
+    except OSError:
+        how = "not stored"
+    return (*compiled_from(exp, out_tree), how)
 
 
 #: The last compiled chunk function of this process (a local sweep, or a Dask worker's): a
@@ -910,6 +934,7 @@ def _execute_dask(plan: SweepPlan, bar):
         return parts, {"cluster_startup_s": startup if own else 0.0, "run_s": run_s,
                        "compile_s": max((w["compile_s"] for w in workers.values()), default=0.0),
                        "compile_note": "compiled once per worker process",
+                       "program_store": None,
                        "workers": [{"pid": p, **w} for p, w in workers.items()],
                        "n_devices": 1, "threads": 1, "own_cluster": own}
     finally:

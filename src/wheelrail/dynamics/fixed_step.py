@@ -4,7 +4,8 @@ Why: a solve with constant steps ``dt`` whose save times are every ``m``-th step
 none of ``diffeqsolve``'s machinery (step-size control, dense output, the save loop, the
 checkpointed while loop). Written as two nested scans (save intervals × steps, each step an
 inner scan over the tableau's stages, the stage loop diffrax also uses), the same discrete map
-compiles to a program about half the size of diffrax's, and JAX differentiates it directly in
+compiles faster (value, gradient and JVP of the 10 s locomotive run: 7.6 s against 9.3 s,
+``benchmarks/bench_core.py``) and runs faster (0.242 s against 0.286 s), and JAX differentiates it directly in
 both modes: ``jax.grad`` is the exact reverse mode of the scan (no floating-point tie can move
 a save, docs/adjoint.md) and ``jax.jvp``/``jax.jacfwd`` work without ``adjoint="forward"``.
 
@@ -14,8 +15,10 @@ The map is diffrax's explicit Runge–Kutta step with the tableau of the solver 
 step's first. The step times are ``t0 + k·dt`` (diffrax accumulates ``t + dt``; the two differ
 by rounding only). The values equal diffrax's to round-off (``tests/test_fixed_step.py``).
 
-Memory under ``jax.grad``: the state at every save, plus the residuals of one block of at
-most :data:`BLOCK` steps (a save interval longer than that is split into checkpointed blocks).
+Memory under ``jax.grad``: the state at every save (and at every block start), plus the
+residuals of one save interval, or of one block of at most :data:`BLOCK` steps when a save
+interval is longer than that (then split into checkpointed blocks). Every step is evaluated
+twice in the reverse pass (forward, recomputation), whatever the split.
 """
 
 from __future__ import annotations
@@ -58,8 +61,9 @@ def uniform_plan(solver, ts, dt: float, max_steps: int) -> int | None:
         return None
     try:
         t = np.asarray(ts, dtype=float)
+        dt = float(dt)
     except (TypeError, jax.errors.ConcretizationTypeError, jax.errors.TracerArrayConversionError):
-        return None
+        return None  # a traced grid or step: diffrax's loop
     if t.ndim != 1 or t.size < 2 or not np.all(np.isfinite(t)) or not dt > 0:
         return None
     gaps = np.diff(t)
@@ -113,16 +117,20 @@ def scan_solve(field, solver, y0, args, t0: float, dt: float, m: int, nsave: int
     def steps(carry, first, n):
         return lax.scan(step, carry, first + jnp.arange(n))[0]
 
-    def interval(carry, i):
-        first = i * m
-        if d == m:
-            carry = steps(carry, first, m)
-        else:  # blocks of d steps, each recomputed once in the reverse pass
-            blk = jax.checkpoint(lambda cr, j: (steps(cr, first + j * d, d), None))
+    if d == m:  # one checkpointed scan per save interval: recomputed once in the reverse pass
+        def interval(carry, i):
+            carry = steps(carry, i * m, m)
+            return carry, carry[0]
+
+        interval = jax.checkpoint(interval)
+    else:  # only the blocks of d steps are checkpointed (each recomputed once; a checkpoint of
+        # the interval around them would recompute every step twice)
+        def interval(carry, i):
+            blk = jax.checkpoint(lambda cr, j: (steps(cr, i * m + j * d, d), None))
             carry = lax.scan(blk, carry, jnp.arange(m // d))[0]
-        return carry, carry[0]
+            return carry, carry[0]
 
     k0 = f(jnp.asarray(t0, dtype=float), y0) if fsal else jnp.zeros_like(y0)
-    _, ys = lax.scan(jax.checkpoint(interval), (y0, k0), jnp.arange(nsave - 1))
+    _, ys = lax.scan(interval, (y0, k0), jnp.arange(nsave - 1))
     return jnp.concatenate([y0[None], ys])
 
