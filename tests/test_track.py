@@ -137,7 +137,8 @@ def test_quasi_static_curving_matches_hand_calculation(V, h, flange):
 def _rigid_two_axle_bogie(tmp_path, k_psi="5 MN m/rad", c_psi="300 kN m s/rad"):
     """The bundled rigid bogie with two axles 2.5 m apart, held to the track frame by a
     lateral and a yaw spring (and dampers: stable to 46 m/s), Kalker's linear law
-    (f11 = 10 MN, f22 = 9 MN), no running resistance: the classical steady-curving setting."""
+    (f11 = 10 MN, f22 = 9 MN), no running resistance: the classical steady-curving setting
+    (the 3-axle file with its middle axle removed and its wheelsets at ±1.25 m)."""
     from wheelrail.io import load_vehicle
     from wheelrail.io.bundled import bundled_vehicle_path
 
@@ -165,10 +166,11 @@ def _rigid_bogie_curving(m, V, R, h, s_rail):
         lateral  Σ 2 f22 ψ_i − k_y y − M a_nc = 0                      (M: bogie + wheelsets)
         yaw      Σ [−2 b f11 (b κ + λ y_i / r0) + x_i · 2 f22 ψ_i] − k_ψ ψ = 0
 
-    Returns (y_i, ψ_i, F_y,i = 2 f22 ψ_i) per wheelset."""
+    Returns (y_i, ψ_i, F_y,i = 2 f22 ψ_i) per wheelset and the bogie's (y, ψ)."""
     g, f11, f22 = m.geometry, float(m.creep.f11), float(m.creep.f22)
     r0, b, lam = float(g.r0), float(g.b), float(g.conicity)
     xs = np.asarray(m.wheelsets.x, dtype=float)
+    assert abs(xs.sum()) < 1e-12  # symmetric bogie: the Σx_i terms of the general case vanish
     mass = float(jnp.sum(m.bogies.mass) + jnp.sum(m.wheelsets.mass))
     ky, kp = float(m.secondary.k_y[0]), float(m.secondary.k_psi[0])
     kap = 1.0 / R
@@ -180,7 +182,7 @@ def _rigid_bogie_curving(m, V, R, h, s_rail):
                            + 2 * f22 * xs ** 2 * kap)])
     y, psi = np.linalg.solve(A, rhs)
     ys, ps = y + xs * psi - xs ** 2 * kap / 2, psi - xs * kap
-    return ys, ps, 2 * f22 * ps
+    return ys, ps, 2 * f22 * ps, (y, psi)
 
 
 def test_rigid_bogie_closed_form_is_the_textbook_one():
@@ -194,7 +196,7 @@ def test_rigid_bogie_closed_form_is_the_textbook_one():
            secondary=NS(k_y=np.zeros(1), k_psi=np.zeros(1)))  # the numbers only
     R = 2500.0
     V = math.sqrt(GRAVITY * math.sin(math.asin(0.05 / 1.5)) * R)  # balance speed: a_nc = 0
-    ys, ps, _ = _rigid_bogie_curving(m, V, R, 0.05, 1.5)
+    ys, ps, _, _ = _rigid_bogie_curving(m, V, R, 0.05, 1.5)
     expected = -(0.46 / (0.1 * R)) * (0.75 + (7e6 / 8e6) * 1.3 ** 2 / 0.75)
     assert np.mean(ys) == pytest.approx(expected, rel=1e-12)
     assert ps[0] == pytest.approx(-1.3 / R, abs=1e-15) and ps[1] == pytest.approx(1.3 / R)
@@ -215,8 +217,11 @@ def test_rigid_two_axle_bogie_steady_curving_matches_the_classical_solution(tmp_
                        TrackElement("curve", 2000.0, radius=R, cant=h)], s_rail=s_rail)
     sol = wr.simulate(m, V, 60.0, track=trk, n_save=601, solver="tsit5")
     assert sol.success and float(jnp.max(sol.contact.N2)) == 0.0  # no flange contact
-    ys, ps, fy = _rigid_bogie_curving(m, V, R, h, s_rail)
+    ys, ps, fy, (yb, pb) = _rigid_bogie_curving(m, V, R, h, s_rail)
     assert np.max(np.abs(np.asarray(sol.y[-1] - sol.y[-50]))) < 1e-9  # steady
+    # the bogie's own states (the equations' unknowns, not post-processed)
+    assert float(sol.bogie_y[-1, 0]) == pytest.approx(yb, rel=1e-4)
+    assert float(sol.bogie_psi[-1, 0]) == pytest.approx(pb, rel=1e-4)
     np.testing.assert_allclose(np.asarray(sol.y[-1]), ys, rtol=1e-4)
     np.testing.assert_allclose(np.asarray(sol.psi[-1]), ps, rtol=1e-4)
     np.testing.assert_allclose(np.asarray(sol.contact.Fy[-1]), fy, rtol=1e-4)

@@ -16,7 +16,9 @@ Degrees of freedom
 ------------------
 Each body with its own lateral DOFs has lateral displacement y and yaw ψ: the carbody, each
 bogie frame, and each wheelset that is not rigidly mounted. A wheelset mounted ``rigid`` in
-its bogie follows it: ``y_w = y_b + x_w ψ_b``, ``ψ_w = ψ_b`` (a rigid bogie). Every wheelset
+its bogie follows it: ``y_w = y_b + x_w ψ_b``, ``ψ_w = ψ_b`` (a rigid bogie); on a curve these
+are relative to the bogie's local track, and relative to its own the wheelset loses the
+versine and the heading difference (:meth:`VehicleModel.track_inputs`). Every wheelset
 also has its spin φ̇_k (angular velocity about its axle, paper Fig. 6) as a DOF, driven by a
 traction torque that holds the running speed (``T = r0·F_t``, with F_t the axle's share of the
 running resistance, ``w = c0 + c1 V + c2 V²`` in N per kN of weight).
@@ -126,6 +128,7 @@ class Assembled(NamedTuple):
     body_m: jnp.ndarray  # (nb_all,)
     body_i: jnp.ndarray  # (nb_all,)
     body_x: jnp.ndarray  # (nb_all,)
+    body_xp: jnp.ndarray  # (nb_all,) X whose track yaw the body follows (a rigid wheelset's bogie)
     # every suspension element: rows of its deflection, stiffness/damping, child/parent X
     el_gy: jnp.ndarray  # (ne, nq)
     el_gp: jnp.ndarray  # (ne, nq)
@@ -251,12 +254,12 @@ class VehicleModel(eqx.Module):
         if self.has_carbody:
             by, bp = rows("carbody", 0)
             m = add_mass(m, by, bp, self.carbody.mass[0], self.carbody.yaw_inertia[0])
-            bodies.append((by, bp, self.carbody.mass[0], self.carbody.yaw_inertia[0], zero))
+            bodies.append((by, bp, self.carbody.mass[0], self.carbody.yaw_inertia[0], zero, zero))
         for i in range(self.n_bogies):
             by, bp = rows("bogie", i)
             m = add_mass(m, by, bp, self.bogies.mass[i], self.bogies.yaw_inertia[i])
             xb = self.bogies.x[i]
-            bodies.append((by, bp, self.bogies.mass[i], self.bogies.yaw_inertia[i], xb))
+            bodies.append((by, bp, self.bogies.mass[i], self.bogies.yaw_inertia[i], xb, xb))
             parent = self.bogie_parent[i]
             if parent == PARENT_CARBODY:
                 cy, cp = rows("carbody", 0)
@@ -273,8 +276,9 @@ class VehicleModel(eqx.Module):
             parent = self.wheelset_parent[w]
             xw = self.wheelsets.x[w] + (self.bogies.x[parent] if parent >= 0 else 0.0)
             ws_x.append(xw)
-            ws_ref_x.append(self.bogies.x[parent] if self.wheelset_rigid[w] else xw)
-            bodies.append((by, bp, self.wheelsets.mass[w], self.wheelsets.yaw_inertia[w], xw))
+            xr = self.bogies.x[parent] if self.wheelset_rigid[w] else xw
+            ws_ref_x.append(xr)
+            bodies.append((by, bp, self.wheelsets.mass[w], self.wheelsets.yaw_inertia[w], xw, xr))
             if self.wheelset_rigid[w]:
                 continue
             if parent >= 0:
@@ -288,9 +292,9 @@ class VehicleModel(eqx.Module):
         else:
             el = [jnp.zeros((0, nq)), jnp.zeros((0, nq)), jnp.zeros((0, 2)), jnp.zeros((0, 2)),
                   jnp.zeros((0, 2))]
-        bd = [jnp.stack([jnp.asarray(b[i], dtype=float) for b in bodies]) for i in range(5)]
+        bd = [jnp.stack([jnp.asarray(b[i], dtype=float) for b in bodies]) for i in range(6)]
         return Assembled(jnp.linalg.inv(m), k, c, jnp.stack(b_y), jnp.stack(b_p),
-                         bd[0], bd[1], bd[2], bd[3], bd[4], el[0], el[1], el[2], el[3], el[4],
+                         bd[0], bd[1], bd[2], bd[3], bd[4], bd[5], el[0], el[1], el[2], el[3], el[4],
                          jnp.stack([jnp.asarray(x, dtype=float) for x in ws_x]),
                          jnp.stack([jnp.asarray(x, dtype=float) for x in ws_ref_x]))
 
@@ -304,7 +308,9 @@ class VehicleModel(eqx.Module):
         sb = s_ref + asm.body_x  # (..., nb)
         a_nc = speed * speed * track.curvature(sb) - GRAVITY * jnp.sin(track.cant_angle(sb))
         gen = -(a_nc * asm.body_m) @ asm.body_by
-        gen = gen - (speed * speed * track.curvature_rate(sb) * asm.body_i) @ asm.body_bp
+        # transition yaw inertia: a rigidly mounted wheelset yaws with its bogie (body_xp)
+        sbp = s_ref + asm.body_xp
+        gen = gen - (speed * speed * track.curvature_rate(sbp) * asm.body_i) @ asm.body_bp
         sc, sp = s_ref + asm.el_x[:, 0], s_ref + asm.el_x[:, 1]
         th_c, th_p = track.heading(sc), track.heading(sp)
         dpsi = th_c - th_p
@@ -319,12 +325,16 @@ class VehicleModel(eqx.Module):
         # a rigidly mounted wheelset's rows give its displacement and yaw relative to the local
         # track at its bogie (s_r); relative to its own local track they lose the heading
         # difference and the versine, the same geometry as a pre-deflected suspension element
-        s_r = s_ref + asm.ws_ref_x
-        th_w, th_r = track.heading(s_ws), track.heading(s_r)
-        psi_p = th_w - th_r
-        y_p = y_p + track.lateral(s_ws) - track.lateral(s_r) - th_r * (s_ws - s_r)
-        vpsi_p = speed * (track.curvature(s_ws) - track.curvature(s_r))
-        vy_p = speed * slope + speed * (th_w - th_r - track.curvature(s_r) * (s_ws - s_r))
+        vy_p = speed * slope
+        psi_p = vpsi_p = 0.0
+        if any(self.wheelset_rigid):  # (elastic wheelsets: nothing to add, bitwise unchanged)
+            rigid = jnp.asarray(self.wheelset_rigid, dtype=float)
+            s_r = s_ref + asm.ws_ref_x
+            th_w, th_r = track.heading(s_ws), track.heading(s_r)
+            psi_p = rigid * (th_w - th_r)
+            y_p = y_p + rigid * (track.lateral(s_ws) - track.lateral(s_r) - th_r * (s_ws - s_r))
+            vpsi_p = rigid * speed * (track.curvature(s_ws) - track.curvature(s_r))
+            vy_p = vy_p + rigid * speed * (th_w - th_r - track.curvature(s_r) * (s_ws - s_r))
         blade = None
         to = track.turnout
         if to is not None:
