@@ -490,9 +490,9 @@ def _compile_stored(store, key, fn, dyn, sp, pv, platform):
     program exported, written (when the store is writable) and compiled the same way. None
     when the process's programs cannot be exported (equinox's runtime checks as host
     callbacks: ``EQX_ON_ERROR`` other than ``nan``) or exporting fails: the caller compiles as
-    usual. A stored file that cannot be read or does not fit is exported again."""
-    import pickle
-
+    usual. A stored file that cannot be read or does not fit is exported again. The vehicle
+    goes in as its list of leaves (equinox modules are not serializable tree nodes); the
+    outputs are dicts and tuples, which the exported program keeps itself."""
     import equinox._config as eqx_config
 
     from .._util.files import atomic_write
@@ -500,46 +500,30 @@ def _compile_stored(store, key, fn, dyn, sp, pv, platform):
     if eqx_config.EQX_ON_ERROR != "nan":
         return None  # host callbacks: not exportable (and not worth a second trace)
     leaves, treedef = jax.tree_util.tree_flatten(dyn)
-    prog, tree_file = store / f"sweep-{key}.jaxexport", store / f"sweep-{key}.tree"
+    prog = store / f"sweep-{key}.jaxexport"
 
-    def compiled_from(exp, out_tree):
+    def compiled_from(exp):
         executable = jax.jit(exp.call).lower(leaves, sp, pv).compile()
+        return (lambda dyn, sp, pv: executable(jax.tree_util.tree_leaves(dyn), sp, pv)), executable
 
-        def run(dyn, sp, pv):
-            out = executable(jax.tree_util.tree_leaves(dyn), sp, pv)
-            return jax.tree_util.tree_unflatten(out_tree, out)
-
-        return run, executable
-
-    if prog.is_file() and tree_file.is_file():
+    if prog.is_file():
         try:
-            exp = jax.export.deserialize(bytearray(prog.read_bytes()))
-            out_tree = pickle.loads(tree_file.read_bytes())
-            if out_tree.num_leaves != len(exp.out_avals):
-                raise ValueError("output structure does not fit the program")
-            return (*compiled_from(exp, out_tree), "loaded")
+            return (*compiled_from(jax.export.deserialize(bytearray(prog.read_bytes()))), "loaded")
         except Exception:  # noqa: BLE001  (stale or damaged: export it again)
             pass
-    trees = []
-
-    def flat(leaves, sp, pv):
-        out, tree = jax.tree_util.tree_flatten(fn(jax.tree_util.tree_unflatten(treedef, leaves), sp, pv))
-        trees.append(tree)
-        return out
-
     try:
-        exp = jax.export.export(jax.jit(flat), platforms=[platform])(leaves, sp, pv)
-        out_tree = trees[0]
-        blob, tree_blob = exp.serialize(), pickle.dumps(out_tree)
+        exp = jax.export.export(
+            jax.jit(lambda leaves, sp, pv: fn(jax.tree_util.tree_unflatten(treedef, leaves), sp, pv)),
+            platforms=[platform])(leaves, sp, pv)
+        blob = exp.serialize()
     except Exception:  # noqa: BLE001  (not exportable: the caller compiles as usual)
         return None
-    how = "stored"
     try:
         atomic_write(prog, lambda fh: fh.write(blob), mode="wb")
-        atomic_write(tree_file, lambda fh: fh.write(tree_blob), mode="wb")
+        how = "stored"
     except OSError:
         how = "not stored"
-    return (*compiled_from(exp, out_tree), how)
+    return (*compiled_from(exp), how)
 
 
 #: The last compiled chunk function of this process (a local sweep, or a Dask worker's): a

@@ -67,7 +67,7 @@ def uniform_plan(solver, ts, dt: float, max_steps: int) -> int | None:
     if t.ndim != 1 or t.size < 2 or not np.all(np.isfinite(t)) or not dt > 0:
         return None
     gaps = np.diff(t)
-    m = float(gaps[0]) / float(dt)
+    m = float(gaps[0]) / dt
     mi = int(round(m))
     if mi < 1 or abs(m - mi) > 1e-9 * mi:
         return None
@@ -117,18 +117,12 @@ def scan_solve(field, solver, y0, args, t0: float, dt: float, m: int, nsave: int
     def steps(carry, first, n):
         return lax.scan(step, carry, first + jnp.arange(n))[0]
 
-    if d == m:  # one checkpointed scan per save interval: recomputed once in the reverse pass
-        def interval(carry, i):
-            carry = steps(carry, i * m, m)
-            return carry, carry[0]
-
-        interval = jax.checkpoint(interval)
-    else:  # only the blocks of d steps are checkpointed (each recomputed once; a checkpoint of
-        # the interval around them would recompute every step twice)
-        def interval(carry, i):
-            blk = jax.checkpoint(lambda cr, j: (steps(cr, i * m + j * d, d), None))
-            carry = lax.scan(blk, carry, jnp.arange(m // d))[0]
-            return carry, carry[0]
+    def interval(carry, i):
+        # m // d checkpointed blocks of d steps (one block when m <= BLOCK): each recomputed
+        # once in the reverse pass, so every step is evaluated twice there
+        blk = jax.checkpoint(lambda cr, j: (steps(cr, i * m + j * d, d), None))
+        carry = lax.scan(blk, carry, jnp.arange(m // d))[0]
+        return carry, carry[0]
 
     k0 = f(jnp.asarray(t0, dtype=float), y0) if fsal else jnp.zeros_like(y0)
     _, ys = lax.scan(interval, (y0, k0), jnp.arange(nsave - 1))

@@ -300,11 +300,7 @@ def postprocess(model: VehicleModel, speed, ys, ts=None, track=None, s0=0.0):
     asm = model.assemble()
     trk = None if track is None else model.track_inputs(asm, track, speed, s0 + speed * ts)
     con = model.contact(asm, speed, ys, trk)
-    yw, pw, vyw, vpw = model.wheelset_kinematics(asm, ys)
-    if trk is not None:  # a rigidly mounted wheelset relative to its own local track
-        y_rail, slope = track.rail_offset(trk.s_ws)
-        yw, vyw = yw - (trk.y_p - y_rail), vyw - (trk.vy_p - speed * slope)
-        pw, vpw = pw - trk.psi_p, vpw - trk.vpsi_p
+    yw, pw, vyw, vpw = model.wheelset_kinematics(asm, ys, trk)
     return yw, pw, vyw, vpw, con
 
 

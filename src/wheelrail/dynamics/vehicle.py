@@ -145,9 +145,9 @@ class TrackInputs(NamedTuple):
     """Track quantities at the bodies' positions at one time (or a batch of times): see
     :mod:`wheelrail.track.layout`. ``gen`` (…, nq): generalised forces from the track (centrifugal
     less gravity, transition yaw inertia, pre-deflected suspension); per wheelset (…, nw):
-    ``y_p``, ``vy_p`` rail offset and its rate, ``kappa`` curvature; ``psi_p``, ``vpsi_p`` the
-    yaw of the local track at a rigidly mounted wheelset relative to that at its bogie, and
-    its rate (zero for wheelsets with their own DOFs); ``y_p`` then includes the versine."""
+    ``y_p``, ``vy_p`` rail offset and its rate, ``kappa`` curvature; ``y_g``, ``psi_g`` and
+    their rates ``vy_g``, ``vpsi_g``: the versine and heading of the local track at a rigidly
+    mounted wheelset relative to that at its bogie (zero for wheelsets with their own DOFs)."""
 
     gen: jnp.ndarray
     y_p: jnp.ndarray
@@ -155,8 +155,10 @@ class TrackInputs(NamedTuple):
     kappa: jnp.ndarray
     s_ws: jnp.ndarray
     blade: tuple | None = None  # (w, r, γ3, k_b) per wheel in a switch panel (turnout.py)
-    psi_p: jnp.ndarray | float = 0.0
-    vpsi_p: jnp.ndarray | float = 0.0
+    y_g: jnp.ndarray | float = 0.0
+    vy_g: jnp.ndarray | float = 0.0
+    psi_g: jnp.ndarray | float = 0.0
+    vpsi_g: jnp.ndarray | float = 0.0
 
 
 class VehicleModel(eqx.Module):
@@ -325,16 +327,15 @@ class VehicleModel(eqx.Module):
         # a rigidly mounted wheelset's rows give its displacement and yaw relative to the local
         # track at its bogie (s_r); relative to its own local track they lose the heading
         # difference and the versine, the same geometry as a pre-deflected suspension element
-        vy_p = speed * slope
-        psi_p = vpsi_p = 0.0
+        y_g = vy_g = psi_g = vpsi_g = 0.0
         if any(self.wheelset_rigid):  # (elastic wheelsets: nothing to add, bitwise unchanged)
             rigid = jnp.asarray(self.wheelset_rigid, dtype=float)
             s_r = s_ref + asm.ws_ref_x
             th_w, th_r = track.heading(s_ws), track.heading(s_r)
-            psi_p = rigid * (th_w - th_r)
-            y_p = y_p + rigid * (track.lateral(s_ws) - track.lateral(s_r) - th_r * (s_ws - s_r))
-            vpsi_p = rigid * speed * (track.curvature(s_ws) - track.curvature(s_r))
-            vy_p = vy_p + rigid * speed * (th_w - th_r - track.curvature(s_r) * (s_ws - s_r))
+            psi_g = rigid * (th_w - th_r)
+            y_g = rigid * (track.lateral(s_ws) - track.lateral(s_r) - th_r * (s_ws - s_r))
+            vpsi_g = rigid * speed * (track.curvature(s_ws) - track.curvature(s_r))
+            vy_g = rigid * speed * (th_w - th_r - track.curvature(s_r) * (s_ws - s_r))
         blade = None
         to = track.turnout
         if to is not None:
@@ -345,8 +346,9 @@ class VehicleModel(eqx.Module):
                 blade = (pair(w, far), pair(r, none), to.blade_angle, to.blade_stiffness)
             else:
                 blade = (pair(far, w), pair(none, r), to.blade_angle, to.blade_stiffness)
-        return TrackInputs(gen=gen, y_p=y_p, vy_p=vy_p, kappa=track.curvature(s_ws),
-                           s_ws=s_ws, blade=blade, psi_p=psi_p, vpsi_p=vpsi_p)
+        return TrackInputs(gen=gen, y_p=y_p, vy_p=speed * slope, kappa=track.curvature(s_ws),
+                           s_ws=s_ws, blade=blade, y_g=y_g, vy_g=vy_g, psi_g=psi_g,
+                           vpsi_g=vpsi_g)
 
     # ------------------------------------------------------------ physics
     def traction_torque(self, speed):
@@ -360,23 +362,26 @@ class VehicleModel(eqx.Module):
         nq = self.n_q
         return y[..., :nq], y[..., nq : 2 * nq], y[..., 2 * nq :]
 
-    def wheelset_kinematics(self, asm: Assembled, y):
-        """Lateral displacement, yaw and their rates of every wheelset, each (..., nw)."""
+    def wheelset_kinematics(self, asm: Assembled, y, trk: TrackInputs | None = None):
+        """Lateral displacement, yaw and their rates of every wheelset, each (..., nw); on a
+        track (``trk``) relative to each wheelset's own local track (a rigidly mounted one's
+        rows refer to its bogie's: minus the versine and the heading difference)."""
         q, qd, _ = self.split_state(y)
-        return q @ asm.b_y.T, q @ asm.b_psi.T, qd @ asm.b_y.T, qd @ asm.b_psi.T
+        yw, pw, vyw, vpw = q @ asm.b_y.T, q @ asm.b_psi.T, qd @ asm.b_y.T, qd @ asm.b_psi.T
+        if trk is not None:
+            yw, pw, vyw, vpw = yw - trk.y_g, pw - trk.psi_g, vyw - trk.vy_g, vpw - trk.vpsi_g
+        return yw, pw, vyw, vpw
 
     def contact(self, asm: Assembled, speed, y, trk: TrackInputs | None = None) -> WheelContact:
         """Contact quantities of all wheels for state ``y`` (any leading batch shape). On a
         track (``trk``), y and ψ are relative to the local track: the rail offset y_p enters
         the shift and ẏ_p the lateral creepage (eq. 7), and the absolute yaw rate ψ̇ + Vκ the
         longitudinal creepages (eqs. 5–6) and the flange sliding speed."""
-        yw, pw, vyw, vpw = self.wheelset_kinematics(asm, y)
+        yw, pw, vyw, vpw = self.wheelset_kinematics(asm, y, trk)
         omega = self.split_state(y)[2]
         blade = None
-        if trk is not None:
-            # relative to the wheelset's local track; the absolute yaw rate for eqs. (5)-(6)
-            yw, vyw = yw - trk.y_p, vyw - trk.vy_p
-            pw, vpw = pw - trk.psi_p, vpw - trk.vpsi_p + speed * trk.kappa
+        if trk is not None:  # the rail offset, and the absolute yaw rate for eqs. (5)-(6)
+            yw, vyw, vpw = yw - trk.y_p, vyw - trk.vy_p, vpw + speed * trk.kappa
             blade = trk.blade
         return wheelset_contact(
             self.geometry, self.creep, self.flange, self.wheelsets.wheel_load,
